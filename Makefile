@@ -1,0 +1,32 @@
+# The two commands of the README work on a machine with nothing but Python:
+# every target bootstraps .venv on first use (and again when pyproject.toml changes).
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench fuzz lint clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/quadgs
+
+test: $(STAMP)
+	$(BIN)/lint-imports
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/quadgs bench --json bench.json
+
+fuzz: $(STAMP)
+	$(BIN)/python tools/fuzz_codecs.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check protocol firmware_sim groundstation tests tools
+
+clean:
+	rm -rf $(VENV) build *.egg-info bench.json

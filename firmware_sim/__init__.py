@@ -1,0 +1,1 @@
+"""The simulated airborne side: plant, sensors, MCU firmware, radio."""

@@ -1,0 +1,304 @@
+"""The simulation kernel: one integer-microsecond clock and the tasks that run on it.
+
+Everything airborne (plant, sensors, MCU loops, radio) runs on a :class:`Scheduler`.  It is a
+discrete-event kernel: periodic tasks, one-shot timers and *processes* (generators that ``yield``
+how many microseconds they block, the way ``RF24::write()`` blocks the Arduino loop) are ordered
+by ``(time, priority, insertion order)``, so a run is bit-identical for a seed.
+
+Continuous parts (the rigid body) are *worlds*: before any event at time ``t`` runs, every world
+is advanced to ``t`` in its own fixed steps.  That is lockstep with a 1 kHz plant, without paying
+a Python call per plant step.
+
+The same kernel runs in lockstep (as fast as the CPU allows) or paced to the wall clock
+(:class:`WallPacer`); components never read a clock themselves, they are handed ``now_us``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Callable, Generator
+from dataclasses import dataclass
+from typing import Protocol
+
+US_PER_S = 1_000_000
+
+
+def s_to_us(t_s: float) -> int:
+    """Seconds to integer microseconds, rounded to nearest."""
+    return int(round(t_s * US_PER_S))
+
+
+class SimClock:
+    """The simulated clock: integer microseconds, advanced only by its scheduler."""
+
+    __slots__ = ("_now_us",)
+
+    def __init__(self, start_us: int = 0):
+        self._now_us = int(start_us)
+
+    def now_us(self) -> int:
+        return self._now_us
+
+    def now_s(self) -> float:
+        return self._now_us / US_PER_S
+
+
+class World(Protocol):
+    """A continuous-time part advanced in its own fixed steps (the plant)."""
+
+    def advance_to(self, t_us: int) -> None: ...
+
+
+class Signal:
+    """Something a process can wait for: ``yield signal`` resumes it at the next ``fire()``."""
+
+    __slots__ = ("_sched", "_waiters", "name")
+
+    def __init__(self, scheduler: Scheduler, name: str = ""):
+        self._sched = scheduler
+        self._waiters: list[Process] = []
+        self.name = name
+
+    def fire(self) -> None:
+        waiters, self._waiters = self._waiters, []
+        for proc in waiters:
+            self._sched._resume_soon(proc)
+
+
+@dataclass(eq=False)
+class Handle:
+    """A scheduled callback; ``cancel()`` stops it (a periodic one stops repeating)."""
+
+    name: str
+    cancelled: bool = False
+
+    def cancel(self) -> None:
+        self.cancelled = True
+
+
+@dataclass(eq=False)
+class Task(Handle):
+    """A periodic callback ``fn(now_us)``."""
+
+    period_us: int = 0
+    fn: Callable[[int], object] | None = None
+    priority: int = 0
+    runs: int = 0
+    late_us_max: int = 0
+
+
+@dataclass(eq=False)
+class Process(Handle):
+    """A generator that yields microseconds to block for, or a :class:`Signal` to wait on."""
+
+    gen: Generator | None = None
+    priority: int = 0
+    finished: bool = False
+    result: object = None
+
+
+@dataclass
+class _Stats:
+    events: int = 0
+    late_events: int = 0
+    late_us_max: int = 0
+
+
+class Scheduler:
+    """Runs tasks, timers and processes on one :class:`SimClock`.
+
+    Parameters
+    ----------
+    clock : SimClock, optional
+        The clock to drive; a new one starting at 0 µs by default.
+
+    Notes
+    -----
+    Ties at the same microsecond run in ``priority`` order (lower first), then in the order they
+    were scheduled.  Use priorities to say "the sensors sample before the MCU loop reads them".
+    """
+
+    def __init__(self, clock: SimClock | None = None):
+        self.clock = clock if clock is not None else SimClock()
+        self._queue: list[tuple[int, int, int, object]] = []
+        self._seq = 0
+        self._worlds: list[World] = []
+        self._stopped = False
+        self.stats = _Stats()
+
+    # -- what runs ------------------------------------------------------------------------
+    def now_us(self) -> int:
+        return self.clock._now_us
+
+    def add_world(self, world: World) -> None:
+        """Advance ``world`` to each event's time before the event runs."""
+        self._worlds.append(world)
+
+    def every(
+        self,
+        period_us: int,
+        fn: Callable[[int], object],
+        *,
+        phase_us: int = 0,
+        priority: int = 0,
+        name: str = "",
+    ) -> Task:
+        """Call ``fn(now_us)`` every ``period_us``, first at ``now + phase_us``."""
+        period_us = int(period_us)
+        if period_us <= 0:
+            raise ValueError(f"task period must be positive, got {period_us} µs")
+        task = Task(name=name or getattr(fn, "__name__", "task"), period_us=period_us, fn=fn,
+                    priority=priority)
+        self._push(self.now_us() + int(phase_us), priority, task)
+        return task
+
+    def at(self, t_us: int, fn: Callable[[int], object], *, priority: int = 0,
+           name: str = "") -> Handle:
+        """Call ``fn(now_us)`` once at absolute time ``t_us`` (not before now)."""
+        handle = Handle(name=name or getattr(fn, "__name__", "timer"))
+        self._push(max(int(t_us), self.now_us()), priority, (handle, fn))
+        return handle
+
+    def after(self, delay_us: int, fn: Callable[[int], object], *, priority: int = 0,
+              name: str = "") -> Handle:
+        """Call ``fn(now_us)`` once, ``delay_us`` from now."""
+        return self.at(self.now_us() + int(delay_us), fn, priority=priority, name=name)
+
+    def spawn(self, gen: Generator, *, priority: int = 0, name: str = "",
+              delay_us: int = 0) -> Process:
+        """Start a process; it first runs ``delay_us`` from now."""
+        proc = Process(name=name or getattr(gen, "__name__", "process"), gen=gen,
+                       priority=priority)
+        self._push(self.now_us() + int(delay_us), priority, proc)
+        return proc
+
+    def signal(self, name: str = "") -> Signal:
+        return Signal(self, name)
+
+    def stop(self) -> None:
+        """Make the running ``run_until`` return after the current event."""
+        self._stopped = True
+
+    # -- running --------------------------------------------------------------------------
+    def run_for(self, duration_us: int, pacer: WallPacer | None = None) -> None:
+        self.run_until(self.now_us() + int(duration_us), pacer)
+
+    def run_until(self, t_end_us: int, pacer: WallPacer | None = None) -> None:
+        """Run every event up to and including ``t_end_us``; leave the clock at ``t_end_us``.
+
+        With a ``pacer`` the run waits for the wall clock before each event (real time);
+        without one it runs as fast as the CPU allows (lockstep).
+        """
+        t_end_us = int(t_end_us)
+        self._stopped = False
+        queue = self._queue
+        clock = self.clock
+        worlds = self._worlds
+        if pacer is not None:
+            pacer.start(clock._now_us)
+        while queue and queue[0][0] <= t_end_us and not self._stopped:
+            t_us, _prio, _seq, item = heapq.heappop(queue)
+            if getattr(item, "cancelled", False) or (
+                    type(item) is tuple and item[0].cancelled):
+                continue
+            if pacer is not None:
+                late = pacer.wait_until(t_us)
+                if late > 0:
+                    self.stats.late_events += 1
+                    if late > self.stats.late_us_max:
+                        self.stats.late_us_max = late
+            if t_us > clock._now_us:
+                for world in worlds:
+                    world.advance_to(t_us)
+                clock._now_us = t_us
+            self.stats.events += 1
+            self._dispatch(t_us, item)
+        if not self._stopped and t_end_us > clock._now_us:
+            if pacer is not None:
+                pacer.wait_until(t_end_us)
+            for world in worlds:
+                world.advance_to(t_end_us)
+            clock._now_us = t_end_us
+
+    def pending(self) -> int:
+        return len(self._queue)
+
+    # -- internals ------------------------------------------------------------------------
+    def _push(self, t_us: int, priority: int, item: object) -> None:
+        self._seq += 1
+        heapq.heappush(self._queue, (t_us, priority, self._seq, item))
+
+    def _resume_soon(self, proc: Process) -> None:
+        self._push(self.now_us(), proc.priority, proc)
+
+    def _dispatch(self, t_us: int, item: object) -> None:
+        kind = type(item)
+        if kind is Task:
+            item.runs += 1
+            item.fn(t_us)
+            if not item.cancelled:
+                self._push(t_us + item.period_us, item.priority, item)
+        elif kind is Process:
+            self._step_process(item)
+        else:
+            _handle, fn = item
+            fn(t_us)
+
+    def _step_process(self, proc: Process) -> None:
+        try:
+            wait = next(proc.gen)
+        except StopIteration as stop:
+            proc.finished = True
+            proc.result = stop.value
+            return
+        if isinstance(wait, Signal):
+            wait._waiters.append(proc)
+        else:
+            delay = int(wait)
+            if delay < 0:
+                raise ValueError(f"process {proc.name!r} yielded a negative delay {delay} µs")
+            self._push(self.now_us() + delay, proc.priority, proc)
+
+
+class WallPacer:
+    """Paces a :class:`Scheduler` to the wall clock (the real-time run mode).
+
+    Parameters
+    ----------
+    speed : float
+        Simulated seconds per wall second (1.0 is real time).
+    sleep : callable, optional
+        Injected for tests; ``time.sleep`` by default.
+    monotonic_ns : callable, optional
+        Injected for tests; ``time.monotonic_ns`` by default.
+    """
+
+    def __init__(self, speed: float = 1.0, *, sleep: Callable[[float], None] = time.sleep,
+                 monotonic_ns: Callable[[], int] = time.monotonic_ns):
+        if speed <= 0:
+            raise ValueError("pacer speed must be positive")
+        self.speed = float(speed)
+        self._sleep = sleep
+        self._mono_ns = monotonic_ns
+        self._wall0_ns = 0
+        self._sim0_us = 0
+        self._started = False
+
+    def start(self, sim_now_us: int) -> None:
+        if not self._started:
+            self._wall0_ns = self._mono_ns()
+            self._sim0_us = sim_now_us
+            self._started = True
+
+    def wall_elapsed_s(self) -> float:
+        return (self._mono_ns() - self._wall0_ns) / 1e9
+
+    def wait_until(self, sim_t_us: int) -> int:
+        """Sleep until the wall clock reaches ``sim_t_us``; return how late we are (µs)."""
+        target_ns = self._wall0_ns + int((sim_t_us - self._sim0_us) * 1000 / self.speed)
+        now_ns = self._mono_ns()
+        if target_ns > now_ns:
+            self._sleep((target_ns - now_ns) / 1e9)
+            return 0
+        return (now_ns - target_ns) // 1000

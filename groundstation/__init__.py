@@ -1,0 +1,1 @@
+"""The laptop side: links, control, estimation, missions, TUI, command line."""

@@ -1,0 +1,1 @@
+"""Controller design and the control law run in the ground station loop."""
