@@ -1,0 +1,182 @@
+"""The simulated airframe: a scheduler *world* integrated in fixed RK4 steps (1 kHz default)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from protocol.frames import rot_body_to_ned
+from protocol.mixer import Actuation, allocation_matrix
+from protocol.preset import VehicleParams
+
+from . import dynamics as dyn
+from .truth import RigidBodyTruth
+
+
+class Plant:
+    """Nonlinear 6-DoF quadrotor with motor lag, drag, gyroscopics, payload and disturbances.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        The airframe (a shipped preset or a perturbed copy for Monte Carlo).
+    state12 : array_like (12,), optional
+        Initial state in the order of :mod:`protocol.state_vector`; at rest at the origin by
+        default.
+    on_ground : bool, optional
+        Start resting on the ground plane (z = 0).  Default: true when the initial z is 0.
+    hovering : bool
+        Start the rotors at the hover speed (so a vehicle started in the air does not sag while
+        its motors spin up).
+    t0_us : int
+        Simulated time of ``state12``.
+    step_us : int, optional
+        Integration step; the preset's ``rates.plant_hz`` by default.
+
+    Notes
+    -----
+    The plant advances only on its step grid: ``advance_to(t)`` integrates every whole step up to
+    ``t``; a command set at ``t`` acts from the next step boundary, as in lockstep SITL.
+    """
+
+    def __init__(self, params: VehicleParams, *, state12=None, on_ground: bool | None = None,
+                 hovering: bool = False, t0_us: int = 0, step_us: int | None = None):
+        self.params = params
+        self.actuation = Actuation(params)
+        self.step_us = int(step_us or params.rates.plant_step_us)
+        self._dt_s = self.step_us / 1e6
+        self.t_us = int(t0_us)
+        self.x = np.zeros(dyn.N_PLANT_STATES)
+        if state12 is not None:
+            self.x[:12] = np.asarray(state12, dtype=float)
+        self.cmd = np.zeros(4)
+        self.prm = np.zeros(dyn.N_PRM)
+        self._fill_params(params)
+        if params.actuation == "rotors":
+            self.alloc = allocation_matrix(params)
+            self.spin = params.rotors.spin_signs().astype(float)
+        else:
+            self.alloc = np.eye(4)
+            self.spin = np.zeros(4)
+        self.ext = np.zeros(9)
+        self.contact = np.zeros(3)
+        if on_ground is None:
+            on_ground = self.x[11] >= 0.0
+        self.contact[0] = 1.0 if on_ground else 0.0
+        if hovering:
+            self.cmd[:] = self.hover_command()
+            self.x[12:] = self.cmd
+        self._payloads: list[tuple[int, float]] = []
+
+    def _fill_params(self, p: VehicleParams) -> None:
+        prm = self.prm
+        prm[dyn.P_MASS] = p.mass_kg
+        prm[dyn.P_IXX], prm[dyn.P_IYY], prm[dyn.P_IZZ] = p.inertia_kg_m2
+        prm[dyn.P_G] = p.gravity_m_s2
+        prm[dyn.P_KD_X], prm[dyn.P_KD_Y], prm[dyn.P_KD_Z] = p.drag_linear_n_s_m
+        prm[dyn.P_KD_QUAD] = p.drag_quadratic_n_s2_m2
+        if p.actuation == "rotors":
+            prm[dyn.P_TAU] = p.motors.time_constant_s
+            prm[dyn.P_JR] = p.rotors.rotor_inertia_kg_m2
+            prm[dyn.P_WRENCH_MODE] = 0.0
+        else:
+            prm[dyn.P_TAU] = p.wrench.time_constant_s
+            prm[dyn.P_WRENCH_MODE] = 1.0
+
+    # -- inputs ---------------------------------------------------------------------------
+    def hover_command(self) -> np.ndarray:
+        """Actuator command that holds the current mass in level hover."""
+        weight = self.prm[dyn.P_MASS] * self.prm[dyn.P_G]
+        if self.actuation.mixer is None:
+            return np.array([weight, 0.0, 0.0, 0.0])
+        omega_sq, _ = self.actuation.mixer.allocate(np.array([weight, 0.0, 0.0, 0.0]))
+        return np.sqrt(omega_sq)
+
+    def set_command(self, command) -> None:
+        """Set the actuator command: rotor speeds (rad/s) or, for a wrench preset, the wrench."""
+        self.cmd[:] = command
+
+    def apply_pwm(self, pwm_us) -> None:
+        """What the ESCs do with four pulses (µs)."""
+        self.cmd[:] = self.actuation.command_from_pwm(pwm_us)
+
+    def motors_off(self) -> None:
+        self.cmd[:] = self.actuation.command_from_pwm(self.actuation.motors_off_pwm())
+
+    def set_disturbance(self, force_ned_n=(0.0, 0.0, 0.0), moment_frd_nm=(0.0, 0.0, 0.0)) -> None:
+        """A constant external force (NED, N) and moment (body FRD, N*m) from now on."""
+        self.ext[dyn.E_FORCE:dyn.E_FORCE + 3] = force_ned_n
+        self.ext[dyn.E_MOMENT:dyn.E_MOMENT + 3] = moment_frd_nm
+
+    def set_wind(self, wind_ned_m_s=(0.0, 0.0, 0.0)) -> None:
+        self.ext[dyn.E_WIND:dyn.E_WIND + 3] = wind_ned_m_s
+
+    def schedule_payload(self, t_us: int, delta_mass_kg: float) -> None:
+        """Change the mass by ``delta_mass_kg`` at ``t_us`` (picked up or dropped payload)."""
+        self._payloads.append((int(t_us), float(delta_mass_kg)))
+        self._payloads.sort()
+
+    # -- time -----------------------------------------------------------------------------
+    def advance_to(self, t_us: int) -> None:
+        """Integrate every whole step up to ``t_us`` (the scheduler's world hook)."""
+        while self._payloads and self._payloads[0][0] <= t_us:
+            t_change, dm = self._payloads.pop(0)
+            self._integrate_to(t_change)
+            self.prm[dyn.P_MASS] = max(1e-6, self.prm[dyn.P_MASS] + dm)
+        self._integrate_to(t_us)
+
+    def _integrate_to(self, t_us: int) -> None:
+        n = (int(t_us) - self.t_us) // self.step_us
+        if n > 0:
+            dyn.rk4_steps(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                          self._dt_s, n, self.contact)
+            self.t_us += n * self.step_us
+
+    # -- outputs --------------------------------------------------------------------------
+    @property
+    def state12(self) -> np.ndarray:
+        return self.x[:12].copy()
+
+    @property
+    def on_ground(self) -> bool:
+        return bool(self.contact[0] > 0.5)
+
+    @property
+    def touchdowns(self) -> int:
+        return int(self.contact[2])
+
+    @property
+    def last_touchdown_speed_m_s(self) -> float:
+        return float(self.contact[1])
+
+    @property
+    def mass_kg(self) -> float:
+        return float(self.prm[dyn.P_MASS])
+
+    def wrench(self) -> np.ndarray:
+        out = np.empty(4)
+        dyn.wrench_of(self.x, self.alloc, self.prm, out)
+        return out
+
+    def derivative(self) -> np.ndarray:
+        """dx/dt of the 16 states now (the ground reaction is not included)."""
+        out = np.empty(dyn.N_PLANT_STATES)
+        dyn.derivative(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext, out)
+        return out
+
+    def truth(self) -> RigidBodyTruth:
+        """The true state at the plant's current step, for sensors and metrics."""
+        x = self.x
+        rot = rot_body_to_ned(x[0], x[1], x[2])
+        g = self.prm[dyn.P_G]
+        if self.on_ground:
+            accel = np.zeros(3)
+            f_spec = rot.T @ np.array([0.0, 0.0, -g])  # the ground holds the weight
+        else:
+            f_spec = np.empty(3)
+            dyn.specific_force_frd(x, self.prm, self.alloc, self.ext, f_spec)
+            accel = rot @ f_spec + np.array([0.0, 0.0, g])
+        return RigidBodyTruth(
+            t_us=self.t_us, euler_rad=x[0:3].copy(), rates_frd_rad_s=x[3:6].copy(),
+            vel_frd_m_s=x[6:9].copy(), pos_ned_m=x[9:12].copy(), vel_ned_m_s=rot @ x[6:9],
+            accel_ned_m_s2=accel, specific_force_frd_m_s2=f_spec, rotor_rad_s=x[12:16].copy(),
+            on_ground=self.on_ground, mass_kg=self.mass_kg)

@@ -1,0 +1,90 @@
+"""The control law run every loop: LQR (optionally with integral action) about the reference.
+
+Errors in x, y and their integrals are rotated into the heading frame before the gain is applied,
+so one gain designed at yaw 0 holds at any heading (the body velocities u, v in the state are
+already in that frame).  The integrator stops accumulating while the actuators saturate or the
+vehicle is on the ground (conditional integration, a standard anti-windup).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from protocol.frames import wrap_pi
+from protocol.mixer import Actuation
+from protocol.preset import VehicleParams
+from protocol.state_vector import YAW, X, Y, Z
+
+from .lqr import LqrDesign
+from .reference import Reference
+
+
+class LqrController:
+    """``u = u_ref - K (x - x_ref)`` with heading-frame errors and integral action.
+
+    Parameters
+    ----------
+    design : LqrDesign
+    params : VehicleParams
+    integrator_limit_m_s : float
+        Bound on each integrated position error, m*s (anti-windup).
+    position_error_limit_m : float
+        The position error the gain sees is clipped to this per axis: a linear gain asked to
+        close a 2 m step at once would tilt the vehicle far outside the region it was designed
+        for; clipped, it flies there at a bounded speed instead.
+    """
+
+    def __init__(self, design: LqrDesign, params: VehicleParams, *,
+                 integrator_limit_m_s: float = 2.0, position_error_limit_m: float = 0.6):
+        self.design = design
+        self.params = params
+        self.actuation = Actuation(params)
+        self._k = design.K_state
+        self._k_int = design.K_int
+        self._int = np.zeros(3)
+        self._limit = integrator_limit_m_s
+        self._pos_limit = position_error_limit_m
+        self.saturated = False
+
+    def reset(self) -> None:
+        self._int[:] = 0.0
+        self.saturated = False
+
+    def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
+        """x - x_ref with yaw wrapped and x, y rotated into the current heading frame."""
+        e = np.asarray(x, float) - ref.x
+        e[YAW] = wrap_pi(e[YAW])
+        c, s = math.cos(x[YAW]), math.sin(x[YAW])
+        ex, ey = e[X], e[Y]
+        e[X], e[Y] = c * ex + s * ey, -s * ex + c * ey
+        np.clip(e[X:Z + 1], -self._pos_limit, self._pos_limit, out=e[X:Z + 1])
+        return e
+
+    def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
+               integrate: bool = True) -> np.ndarray:
+        """The wrench to command now, [fz_n, tau_x_nm, tau_y_nm, tau_z_nm]."""
+        e = self.error(x, ref)
+        u = ref.u - self._k @ e
+        if self._k_int is not None:
+            world_err = np.asarray(x, float)[[X, Y, Z]] - ref.x[[X, Y, Z]]
+            # integrate only near the reference: far away the proportional path does the work,
+            # and integrating there only winds up an overshoot
+            if integrate and not self.saturated and np.all(np.abs(world_err) < self._pos_limit):
+                self._int = np.clip(self._int + dt_s * world_err, -self._limit, self._limit)
+            c, s = math.cos(x[YAW]), math.sin(x[YAW])
+            ix, iy, iz = self._int
+            u = u - self._k_int @ np.array([c * ix + s * iy, -s * ix + c * iy, iz])
+        return u
+
+    def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
+            integrate: bool = True) -> np.ndarray:
+        """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated."""
+        pwm, self.saturated = self.actuation.pwm_from_wrench(
+            self.wrench(x, ref, dt_s, integrate=integrate))
+        return pwm
+
+    @property
+    def integrator_m_s(self) -> np.ndarray:
+        return self._int.copy()

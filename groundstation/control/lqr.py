@@ -1,0 +1,158 @@
+"""LQR design with python-control: continuous, discrete at the loop rate, with integral action.
+
+Design offline, run ``u = u_ref - K (x - x_ref)`` in plain numpy in the loop (python-control's
+own advice).  The reference-input matrices Nx, Nu follow the Leuven case study §4.1; integral
+action on x, y, z augments the state with the integrated position error (forward Euler at the loop
+rate, as Leuven does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from protocol.errors import ConfigError
+from protocol.preset import VehicleParams
+from protocol.state_vector import N_STATES, X, Y, Z
+
+from .linearise import LinearModel, controllability_rank, hover_model, output_matrix
+
+#: Outputs the reference input tracks (Nx/Nu): position and heading.
+TRACKED_OUTPUTS = ("x", "y", "z", "yaw")
+
+
+@dataclass(frozen=True)
+class LqrDesign:
+    """A designed gain and what it was designed from.
+
+    Attributes
+    ----------
+    K : ndarray (4, 12) or (4, 15)
+        State feedback; with integral action the last three columns act on the integrated
+        x, y, z errors.
+    Q, R : ndarray
+        The weights used.
+    poles : ndarray
+        Closed-loop eigenvalues (s-plane when continuous, z-plane when discrete).
+    discrete : bool
+    dt_s : float or None
+        Sample time of a discrete design.
+    integral : bool
+    model : LinearModel
+        The continuous hover model designed on.
+    Nx, Nu : ndarray
+        Reference-input matrices for ``TRACKED_OUTPUTS`` (12 x 4 and 4 x 4).
+    """
+
+    K: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    poles: np.ndarray
+    discrete: bool
+    dt_s: float | None
+    integral: bool
+    model: LinearModel
+    Nx: np.ndarray
+    Nu: np.ndarray
+
+    @property
+    def K_state(self) -> np.ndarray:
+        """The gain on the 12 plant states."""
+        return self.K[:, :N_STATES]
+
+    @property
+    def K_int(self) -> np.ndarray | None:
+        """The gain on the integrated position error, or None."""
+        return self.K[:, N_STATES:] if self.integral else None
+
+    def continuous_poles(self) -> np.ndarray:
+        """Closed-loop poles in the s-plane (mapped back from z for a discrete design)."""
+        if not self.discrete:
+            return self.poles
+        return np.log(self.poles.astype(complex)) / self.dt_s
+
+
+def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=None,
+               integral: bool = False, discrete: bool = True,
+               rate_hz: float | None = None) -> LqrDesign:
+    """Design an LQR for ``params`` about hover.
+
+    Parameters
+    ----------
+    params : VehicleParams
+    q_diag, r_diag, q_int_diag : sequence of float, optional
+        Weight diagonals; the preset's ``[control]`` table by default.
+    integral : bool
+        Augment with the integrated x, y, z error (LQR-I).
+    discrete : bool
+        Discretise (zero-order hold) at ``rate_hz`` and use ``dlqr``; otherwise ``lqr``.
+    rate_hz : float, optional
+        Loop rate; the preset's ``rates.control_hz`` by default.
+    """
+    model = hover_model(params)
+    if controllability_rank(model) < N_STATES:
+        raise ConfigError("hover model is not controllable", source=params.source)
+    q = np.diag(np.asarray(q_diag if q_diag is not None else params.control.q_diag, float))
+    r = np.diag(np.asarray(r_diag if r_diag is not None else params.control.r_diag, float))
+    q_int = np.diag(np.asarray(q_int_diag if q_int_diag is not None
+                               else params.control.q_int_diag, float))
+    _check_weights(q, r, q_int, params)
+    dt_s = 1.0 / (rate_hz or params.rates.control_hz) if discrete else None
+    a, b = model.A, model.B
+    if discrete:
+        sysd = control.c2d(control.ss(a, b, np.eye(N_STATES), np.zeros((N_STATES, 4))), dt_s,
+                           method="zoh")
+        a, b = np.asarray(sysd.A), np.asarray(sysd.B)
+    if integral:
+        a, b, q = _augment(a, b, q, q_int, dt_s)
+    if discrete:
+        k, _s, poles = control.dlqr(a, b, q, r)
+    else:
+        k, _s, poles = control.lqr(a, b, q, r)
+    nx, nu = reference_input(a[:N_STATES, :N_STATES], b[:N_STATES], discrete)
+    return LqrDesign(K=np.asarray(k), Q=q, R=r, poles=np.asarray(poles), discrete=discrete,
+                     dt_s=dt_s, integral=integral, model=model, Nx=nx, Nu=nu)
+
+
+def _augment(a, b, q, q_int, dt_s):
+    """Append the integrated x, y, z error to the state (continuous or forward Euler)."""
+    c_pos = np.zeros((3, N_STATES))
+    c_pos[0, X] = c_pos[1, Y] = c_pos[2, Z] = 1.0
+    a_aug = np.zeros((N_STATES + 3, N_STATES + 3))
+    a_aug[:N_STATES, :N_STATES] = a
+    if dt_s is None:
+        a_aug[N_STATES:, :N_STATES] = c_pos
+    else:
+        a_aug[N_STATES:, :N_STATES] = dt_s * c_pos
+        a_aug[N_STATES:, N_STATES:] = np.eye(3)
+    b_aug = np.vstack([b, np.zeros((3, b.shape[1]))])
+    q_aug = np.zeros_like(a_aug)
+    q_aug[:N_STATES, :N_STATES] = q
+    q_aug[N_STATES:, N_STATES:] = q_int
+    return a_aug, b_aug, q_aug
+
+
+def reference_input(a, b, discrete: bool):
+    """Nx, Nu such that x_ss = Nx r, u_ss = Nu r for a constant output reference r.
+
+    Solves [[A - I, B], [C, 0]] [Nx; Nu] = [0; I] (discrete) or [[A, B], [C, 0]] ... (continuous),
+    Leuven §4.1, with C picking :data:`TRACKED_OUTPUTS`.
+    """
+    c = output_matrix(TRACKED_OUTPUTS)
+    n, m = a.shape[0], b.shape[1]
+    top = a - np.eye(n) if discrete else a
+    big = np.block([[top, b], [c, np.zeros((c.shape[0], m))]])
+    rhs = np.vstack([np.zeros((n, c.shape[0])), np.eye(c.shape[0])])
+    sol = np.linalg.solve(big, rhs)
+    return sol[:n], sol[n:]
+
+
+def _check_weights(q, r, q_int, params):
+    if np.any(np.diag(q) < 0) or np.any(np.diag(q_int) < 0):
+        raise ConfigError("Q weights must not be negative", source=params.source,
+                          key="control.q_diag")
+    if np.any(np.diag(r) <= 0):
+        raise ConfigError("R weights must be positive", source=params.source,
+                          key="control.r_diag")

@@ -1,0 +1,174 @@
+"""Mixer and ESC map: wrench <-> rotor speed squared <-> ESC pulse.
+
+The allocation matrix maps the four rotor speeds squared to the body wrench
+``[fz, tau_x, tau_y, tau_z]`` (KTH thesis eq. 10, Linköping eq. 2.7): ``fz`` is the total thrust
+along body -z (up), torques are about the FRD axes.  Its inverse is what the ground station needs
+to turn an LQR wrench into motor commands; the KTH simulation showed what a naive inverse does near
+the limits (rotors asked for negative Omega^2), so :meth:`Mixer.allocate` never asks any rotor
+for less than zero or more than its maximum, giving up yaw first, then collective thrust, then
+roll/pitch authority.
+
+For a wrench-input preset (AE353) the four "ESC" channels carry the wrench itself: channel 0 is
+thrust (1000 µs = 0 N ... 2000 µs = fz_max), channels 1-3 are torques (1500 µs = 0,
+1000/2000 µs = -/+ tau_max).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .preset import VehicleParams
+
+
+def allocation_matrix(params: VehicleParams) -> np.ndarray:
+    """(4, 4) matrix M with ``wrench = M @ omega_sq`` for a rotor preset."""
+    rotors = params.rotors
+    xy = rotors.positions_frd_m()
+    b, d = rotors.thrust_coeff, rotors.torque_coeff
+    # A rotor at (x, y) pushing up (-z) with thrust T gives tau = r x F = (-y T, x T, 0);
+    # a cw rotor (seen from above) drags the body ccw, i.e. about -z in FRD.
+    return np.vstack([
+        np.full(4, b),
+        -xy[:, 1] * b,
+        xy[:, 0] * b,
+        -rotors.spin_signs() * d,
+    ])
+
+
+class Mixer:
+    """Allocation and its saturating inverse for one rotor preset.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        A preset with ``[rotors]`` and ``[motors]``.
+    """
+
+    def __init__(self, params: VehicleParams):
+        self.matrix = allocation_matrix(params)
+        self.inverse = np.linalg.inv(self.matrix)
+        top = params.motors.omega_max_rad_s * params.motors.gain
+        self.omega_sq_max = top * top
+        self._yaw_col = self.inverse[:, 3].copy()
+        self._thrust_col = self.inverse[:, 0].copy()
+
+    def wrench(self, omega_sq) -> np.ndarray:
+        """Body wrench ``[fz_n, tau_x_nm, tau_y_nm, tau_z_nm]`` from rotor speeds squared."""
+        return self.matrix @ np.asarray(omega_sq, dtype=float)
+
+    def allocate(self, wrench) -> tuple[np.ndarray, bool]:
+        """Rotor speeds squared (rad^2/s^2) closest to ``wrench`` within [0, omega_sq_max].
+
+        Returns
+        -------
+        omega_sq : ndarray (4,)
+        saturated : bool
+            True when the wrench could not be met exactly.
+        """
+        w = np.asarray(wrench, dtype=float)
+        lo, hi = 0.0, self.omega_sq_max
+        full = self.inverse @ w
+        values = full.tolist()
+        if min(values) >= lo and max(values) <= hi:
+            return full, False
+        # 1. drop as little yaw as needed
+        no_yaw = full - self._yaw_col * w[3]
+        if no_yaw.min() >= lo and no_yaw.max() <= hi:
+            k = _largest_fraction(no_yaw, self._yaw_col * w[3], lo, hi)
+            return no_yaw + k * self._yaw_col * w[3], True
+        # 2. shift collective thrust to fit roll/pitch; 3. scale roll/pitch if the spread is too big
+        spread = no_yaw.max() - no_yaw.min()
+        if spread > hi - lo:
+            mean = no_yaw.mean()
+            no_yaw = mean + (no_yaw - mean) * ((hi - lo) / spread)
+        ones = self._thrust_col / self._thrust_col[0]   # equal increment on every rotor
+        if no_yaw.min() < lo:
+            no_yaw = no_yaw + ones * (lo - no_yaw.min())
+        if no_yaw.max() > hi:
+            no_yaw = no_yaw - ones * (no_yaw.max() - hi)
+        return np.clip(no_yaw, lo, hi), True
+
+
+def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
+    """Largest k in [0, 1] with lo <= base + k * delta <= hi (base already inside)."""
+    k = 1.0
+    for b, dv in zip(base, delta, strict=True):
+        if dv > 0 and b + dv > hi:
+            k = min(k, (hi - b) / dv)
+        elif dv < 0 and b + dv < lo:
+            k = min(k, (lo - b) / dv)
+    return max(0.0, k)
+
+
+class Actuation:
+    """Wrench -> ESC pulses (ground station) and pulses -> actuator command (vehicle).
+
+    The actuator command is what the plant takes: commanded rotor speeds (rad/s) for a rotor
+    preset, the wrench itself for a wrench preset.
+    """
+
+    def __init__(self, params: VehicleParams):
+        self.params = params
+        if params.actuation == "rotors":
+            self.mixer = Mixer(params)
+            m = params.motors
+            self.pwm_min_us, self.pwm_max_us = m.pwm_min_us, m.pwm_max_us
+            self._top_rad_s = m.omega_max_rad_s * m.gain
+        else:
+            self.mixer = None
+            self.pwm_min_us, self.pwm_max_us = 1000, 2000
+            lim = params.wrench
+            self._wrench_max = np.array([lim.fz_max_n] + [lim.tau_max_nm] * 3)
+        self._span_us = self.pwm_max_us - self.pwm_min_us
+
+    @property
+    def hover_wrench(self) -> np.ndarray:
+        return np.array([self.params.weight_n, 0.0, 0.0, 0.0])
+
+    def pwm_from_wrench(self, wrench) -> tuple[np.ndarray, bool]:
+        """ESC pulses (int µs) realising ``wrench`` as closely as the limits allow."""
+        if self.mixer is not None:
+            omega_sq, saturated = self.mixer.allocate(wrench)
+            return self.pwm_from_omega(np.sqrt(omega_sq)), saturated
+        w = np.asarray(wrench, dtype=float)
+        lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
+        clipped = np.clip(w, lo, self._wrench_max)
+        frac = np.empty(4)
+        frac[0] = clipped[0] / self._wrench_max[0]
+        frac[1:] = 0.5 + 0.5 * clipped[1:] / self._wrench_max[1:]
+        pwm = np.rint(self.pwm_min_us + frac * self._span_us).astype(int)
+        return pwm, bool(np.any(clipped != w))
+
+    def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
+        """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""
+        # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
+        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+        out = []
+        for om in omega_rad_s:
+            frac = min(max(float(om) / top, 0.0), 1.0)
+            out.append(int(round(lo + frac * span)))
+        return np.array(out)
+
+    def command_from_pwm(self, pwm_us) -> np.ndarray:
+        """What the ESCs make of the pulses: commanded rotor speed (rad/s) or wrench."""
+        lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
+        frac = [(min(max(float(p), lo), hi) - lo) / span for p in pwm_us]
+        if self.mixer is not None:
+            top = self._top_rad_s
+            return np.array([f * top for f in frac])
+        wmax = self._wrench_max
+        return np.array([frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
+                                               for f, w in zip(frac[1:], wmax[1:], strict=True)])
+
+    def wrench_from_command(self, command) -> np.ndarray:
+        """Steady-state wrench of an actuator command (after the motors have settled)."""
+        if self.mixer is not None:
+            omega = np.asarray(command, dtype=float)
+            return self.mixer.wrench(omega * omega)
+        return np.asarray(command, dtype=float).copy()
+
+    def motors_off_pwm(self) -> np.ndarray:
+        """The pulses that mean "no thrust" (failsafe, disarmed)."""
+        if self.mixer is not None:
+            return np.full(4, self.pwm_min_us)
+        return np.array([self.pwm_min_us] + [(self.pwm_min_us + self.pwm_max_us) // 2] * 3)
