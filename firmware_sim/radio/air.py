@@ -14,7 +14,7 @@ receiver counts a CRC error, unless the CRC happens to pass, in which case the c
 delivered exactly as a real chip would deliver it.
 
 Not modelled: two transmitters colliding on air; several receivers on one address (the first
-one attached answers).
+one attached answers); bit errors in the preamble.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 
 from firmware_sim.radio.loss import LossProcess, LossSpec, parse_loss
 from firmware_sim.radio.timing import T_STBY2A_US
-from protocol.errors import DecodeError
+from protocol.errors import ConfigError, DecodeError
 from protocol.nrf24 import PCF_BITS, EsbPacket, decode_on_air, encode_on_air, esb_crc
 
 if TYPE_CHECKING:
@@ -58,7 +58,10 @@ class Air:
         self._chips.append(chip)
 
     def cut(self, t_us: float) -> None:
-        """From ``t_us`` on, every frame is lost (may be called ahead of time)."""
+        """From ``t_us`` on, every frame overlapping the cut is lost.
+
+        Cuts and restores may be scheduled ahead of time, in time order.
+        """
         self._set_edge(t_us, cut=True)
 
     def restore(self, t_us: float) -> None:
@@ -66,8 +69,11 @@ class Air:
         self._set_edge(t_us, cut=False)
 
     def _set_edge(self, t_us: float, *, cut: bool) -> None:
+        if self._edges and t_us < self._edges[-1]:
+            raise ConfigError(f"link {'cut' if cut else 'restore'} at {t_us:g} µs is before the "
+                              f"last change at {self._edges[-1]:g} µs", source="air", key="cut")
         if self._cut_at(t_us) != cut:
-            bisect.insort(self._edges, float(t_us))
+            self._edges.append(float(t_us))
 
     def _cut_at(self, t_us: float) -> bool:
         return bisect.bisect_right(self._edges, t_us) % 2 == 1

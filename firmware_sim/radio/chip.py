@@ -110,6 +110,7 @@ class Nrf24Chip:
         self._tx_on_air: bytes | None = None
         self._listen_map: dict[bytes, int] = {}
         self._listening = False
+        self._writing = False
         self._rx_ready_us = 0.0
         self._busy_until_us = 0.0
         self._pid = 0
@@ -261,6 +262,15 @@ class Nrf24Chip:
             raise RadioUsageError(f"{self.name}: write() while listening; stop_listening() first")
         if self._tx_on_air is None:
             raise RadioUsageError(f"{self.name}: write() before open_writing_pipe()")
+        if self._writing:
+            raise RadioUsageError(f"{self.name}: write() while another write() is blocking")
+        self._writing = True
+        try:
+            return (yield from self._write(payload))
+        finally:
+            self._writing = False
+
+    def _write(self, payload: bytes):
         data = bytes(payload[:MAX_PAYLOAD_LEN]) or b"\x00"
         sched, t, stats = self._sched, self.timing, self.stats
         stats.sent += 1

@@ -168,7 +168,7 @@ class GilbertElliott:
         if t_us >= self._times[-1]:
             return self._states[-1]
         i = bisect.bisect_right(self._times, t_us) - 1
-        return self._states[max(i, 0)]
+        return self._states[i] if i >= 0 else not self._states[0]   # older than the history
 
 
 class LossProcess:

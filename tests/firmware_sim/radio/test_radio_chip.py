@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from firmware_sim.radio import RadioConfig, RadioUsageError
+from protocol.errors import ConfigError
 
 from .conftest import ADDRESS
 
@@ -155,3 +156,37 @@ def test_stats_count_what_happened(link):
         "sent": 2, "acked": 1, "lost": 1, "retransmits": 15, "received": 0, "crc_errors": 0,
         "duplicates": 0, "rx_fifo_overflows": 0, "ack_payloads_sent": 0, "tx_fifo_full": 0}
     assert link.rx.stats.received == 1 and link.rx.stats.ack_payloads_sent == 1
+
+
+def test_a_second_write_while_one_blocks_is_a_usage_error(link):
+    errors = []
+
+    def second():
+        try:
+            yield from link.tx.write(b"b")
+        except RadioUsageError as err:
+            errors.append(err)
+
+    link.sched.spawn(second(), delay_us=100)
+    assert link.write(b"a")[0]
+    assert len(errors) == 1 and link.tx.stats.sent == 1
+
+
+def test_config_is_validated_and_built_from_rate_names():
+    assert RadioConfig.for_rate("250k").data_rate_bps == 250_000
+    assert RadioConfig(retry_delay=5).ard_us == 1500
+    with pytest.raises(ConfigError) as err:
+        RadioConfig.for_rate("3M")
+    assert err.value.key == "data_rate"
+    with pytest.raises(ConfigError) as err:
+        RadioConfig(retry_count=16)
+    assert err.value.key == "retry_count"
+
+
+def test_same_pid_with_a_different_crc_is_a_new_packet(link):
+    assert link.write(b"hello")[0]
+    link.tx.power_cycle()
+    link.tx.open_writing_pipe(ADDRESS)
+    assert link.write(b"world")[0]                      # PID equal, CRC differs
+    assert link.rx.stats.duplicates == 0
+    assert link.drain_rx() == [b"hello", b"world"]

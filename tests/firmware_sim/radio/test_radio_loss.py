@@ -179,3 +179,13 @@ def test_same_seed_same_run_and_different_seed_different_run():
 
     assert stats(4) == stats(4)
     assert stats(4) != stats(5)
+
+
+def test_link_changes_must_come_in_time_order():
+    air = Air(np.random.default_rng(0))
+    air.cut(1_000)
+    air.restore(2_000)
+    assert not air.link_up(1_500, 1_600) and not air.link_up(500, 1_200)
+    assert air.link_up(2_000, 9_000) and air.link_up(0, 999)
+    with pytest.raises(ConfigError):
+        air.cut(1_500)
