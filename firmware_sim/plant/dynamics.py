@@ -54,9 +54,15 @@ def derivative(x, cmd, prm, alloc, spin, ext, dx):
     ixx, iyy, izz = prm[P_IXX], prm[P_IYY], prm[P_IZZ]
     g = prm[P_G]
 
-    wr = np.empty(4)
-    wrench_of(x, alloc, prm, wr)
-    fz, tx, ty, tz = wr[0], wr[1], wr[2], wr[3]
+    # wrench from the actuator states, inline (no temporaries in the hot path)
+    if prm[P_WRENCH_MODE] > 0.5:
+        fz, tx, ty, tz = x[12], x[13], x[14], x[15]
+    else:
+        o0, o1, o2, o3 = x[12] * x[12], x[13] * x[13], x[14] * x[14], x[15] * x[15]
+        fz = alloc[0, 0] * o0 + alloc[0, 1] * o1 + alloc[0, 2] * o2 + alloc[0, 3] * o3
+        tx = alloc[1, 0] * o0 + alloc[1, 1] * o1 + alloc[1, 2] * o2 + alloc[1, 3] * o3
+        ty = alloc[2, 0] * o0 + alloc[2, 1] * o1 + alloc[2, 2] * o2 + alloc[2, 3] * o3
+        tz = alloc[3, 0] * o0 + alloc[3, 1] * o1 + alloc[3, 2] * o2 + alloc[3, 3] * o3
 
     # actuator lag (rotor speeds or wrench); tau == 0 means the command applies at once and the
     # stepper copies it in, so the derivative is zero here

@@ -57,9 +57,11 @@ class LqrController:
         e = np.asarray(x, float) - ref.x
         e[YAW] = wrap_pi(e[YAW])
         c, s = math.cos(x[YAW]), math.sin(x[YAW])
-        ex, ey = e[X], e[Y]
-        e[X], e[Y] = c * ex + s * ey, -s * ex + c * ey
-        np.clip(e[X:Z + 1], -self._pos_limit, self._pos_limit, out=e[X:Z + 1])
+        ex, ey, ez = e[X], e[Y], e[Z]
+        lim = self._pos_limit
+        e[X] = min(max(c * ex + s * ey, -lim), lim)
+        e[Y] = min(max(-s * ex + c * ey, -lim), lim)
+        e[Z] = min(max(ez, -lim), lim)
         return e
 
     def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
@@ -68,10 +70,10 @@ class LqrController:
         e = self.error(x, ref)
         u = ref.u - self._k @ e
         if self._k_int is not None:
-            world_err = np.asarray(x, float)[[X, Y, Z]] - ref.x[[X, Y, Z]]
+            world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,
             # and integrating there only winds up an overshoot
-            if integrate and not self.saturated and np.all(np.abs(world_err) < self._pos_limit):
+            if integrate and not self.saturated and np.abs(world_err).max() < self._pos_limit:
                 self._int = np.clip(self._int + dt_s * world_err, -self._limit, self._limit)
             c, s = math.cos(x[YAW]), math.sin(x[YAW])
             ix, iy, iz = self._int

@@ -16,6 +16,7 @@ class Hold:
 
     pos_ned_m: np.ndarray
     yaw_rad: float = 0.0
+    is_static = True  # the reference never changes: callers may compute it once
 
     def sample(self, t_s: float) -> FlatPoint:
         zero = np.zeros(3)

@@ -1,0 +1,117 @@
+"""Lockstep headless flights: plant, link and ground station on one scheduler.
+
+``run_scenario`` is what ``quadgs sim`` and the benchmarks call.  Everything runs on the
+simulated clock; the only wall-clock reading is the real-time factor reported at the end.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_sim.plant import Plant
+from firmware_sim.scheduler import Scheduler, s_to_us
+from protocol.preset import VehicleParams
+
+from ..autopilot import Autopilot
+from ..control.loop import ControlLoop
+from ..control.lqr import design_lqr
+from .ideal_link import IdealLinkVehicle
+from .metrics import FlightRecorder
+from .scenarios import Scenario, build_scenario
+
+CONTROLLERS = ("lqr", "dlqr", "lqr-i")
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """What ``quadgs sim`` was asked for (defaults are the issue's reference case)."""
+
+    scenario: str = "hover"
+    duration_s: float | None = None
+    seed: int = 0
+    controller: str = "lqr"
+    link: str = "ideal"
+    fmt: str = "binary"
+    step_axis: str = "x"
+    step_m: float = 2.0
+    speed_m_s: float = 2.0
+
+
+def design_for(params: VehicleParams, controller: str):
+    """The LQR the named controller uses: discrete at the loop rate, optionally with integral."""
+    if controller == "lqr-i":
+        return design_lqr(params, integral=True)
+    if controller == "lqr-c":  # continuous design run at the loop rate (for comparison)
+        return design_lqr(params, discrete=False)
+    return design_lqr(params)
+
+
+class Flight:
+    """One assembled lockstep flight; ``run()`` returns the recorder."""
+
+    def __init__(self, params: VehicleParams, scenario: Scenario, options: SimOptions):
+        self.params = params
+        self.scenario = scenario
+        self.options = options
+        self.scheduler = Scheduler()
+        self.plant = Plant(params, state12=scenario.state0, hovering=True, on_ground=False)
+        self.scheduler.add_world(self.plant)
+        self.loop = ControlLoop(params, design_for(params, options.controller),
+                                scenario.trajectory)
+        self.autopilot = Autopilot(self.loop, fmt=options.fmt)
+        self.vehicle = IdealLinkVehicle(self.scheduler, self.plant,
+                                        self.autopilot.on_state_packets, fmt=options.fmt)
+        self.recorder = FlightRecorder()
+        # record after the cycle has run (higher priority number = later at the same µs)
+        self.scheduler.every(params.rates.control_period_us, self._record, priority=20,
+                             name="recorder")
+
+    def _record(self, now_us: int) -> None:
+        ref = self.loop.last_reference
+        ref_pos = ref.pos_ned_m if ref is not None else self.scenario.target_ned_m
+        self.recorder.record(now_us, self.plant.x[:12], ref_pos, self.vehicle.last_pwm_us,
+                             self.plant.cmd)
+
+    def run(self) -> FlightRecorder:
+        self.scheduler.run_until(s_to_us(self.scenario.duration_s))
+        return self.recorder
+
+
+def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
+    """Fly one scenario in lockstep and return the ``quadgs sim`` JSON object."""
+    scenario = build_scenario(options.scenario, params, duration_s=options.duration_s,
+                              step_axis=options.step_axis, step_m=options.step_m,
+                              speed_m_s=options.speed_m_s)
+    flight = Flight(params, scenario, options)
+    wall0 = time.perf_counter()
+    recorder = flight.run()
+    wall_s = time.perf_counter() - wall0
+    result = {
+        "preset": params.name,
+        "scenario": scenario.name,
+        "controller": options.controller,
+        "link": {"type": options.link, "format": options.fmt, "sent": flight.vehicle.sent,
+                 "acked": flight.vehicle.acked, "lost": flight.vehicle.sent - flight.vehicle.acked},
+        "seed": options.seed,
+        "duration_s": scenario.duration_s,
+    }
+    result.update(recorder.summary(target_ned_m=scenario.target_ned_m,
+                                   settle_from_s=scenario.settle_from_s,
+                                   step_axis=scenario.step_axis, step_m=scenario.step_m))
+    result["sim_rtf"] = scenario.duration_s / wall_s if wall_s > 0 else float("inf")
+    result["final_state"] = {"pos_ned_m": [float(v) for v in flight.plant.x[9:12]],
+                             "on_ground": flight.plant.on_ground}
+    return _jsonable(result)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
