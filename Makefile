@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/quadgs
+	$(BIN)/quadgs sim hover
 
 test: $(STAMP)
 	$(BIN)/lint-imports

@@ -15,6 +15,8 @@ thrust (1000 µs = 0 N ... 2000 µs = fz_max), channels 1-3 are torques (1500 µ
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .preset import VehicleParams
@@ -75,7 +77,8 @@ class Mixer:
         no_yaw = full - self._yaw_col * w[3]
         if no_yaw.min() >= lo and no_yaw.max() <= hi:
             k = _largest_fraction(no_yaw, self._yaw_col * w[3], lo, hi)
-            return no_yaw + k * self._yaw_col * w[3], True
+            # clip only removes round-off here (k already keeps every rotor inside)
+            return np.clip(no_yaw + k * self._yaw_col * w[3], lo, hi), True
         # 2. shift collective thrust to fit roll/pitch; 3. scale roll/pitch if the spread is too big
         spread = no_yaw.max() - no_yaw.min()
         if spread > hi - lo:
@@ -129,7 +132,7 @@ class Actuation:
         """ESC pulses (int µs) realising ``wrench`` as closely as the limits allow."""
         if self.mixer is not None:
             omega_sq, saturated = self.mixer.allocate(wrench)
-            return self.pwm_from_omega(np.sqrt(omega_sq)), saturated
+            return self.pwm_from_omega([math.sqrt(v) for v in omega_sq.tolist()]), saturated
         w = np.asarray(wrench, dtype=float)
         lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
         clipped = np.clip(w, lo, self._wrench_max)
@@ -143,10 +146,7 @@ class Actuation:
         """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""
         # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
         top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
-        out = []
-        for om in omega_rad_s:
-            frac = min(max(float(om) / top, 0.0), 1.0)
-            out.append(int(round(lo + frac * span)))
+        out = [round(lo + min(max(om / top, 0.0), 1.0) * span) for om in omega_rad_s]
         return np.array(out)
 
     def command_from_pwm(self, pwm_us) -> np.ndarray:

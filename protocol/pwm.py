@@ -79,6 +79,8 @@ class SignedPwm:
 
 
 def _pulse(value: float, lo: int, hi: int) -> int:
+    if type(value) is int and lo <= value <= hi:  # the common case, every cycle
+        return value
     value = float(value)
     if math.isnan(value):
         raise EncodeError("a PWM pulse is NaN")

@@ -153,6 +153,46 @@ def _flag(value: bool | None, name: str) -> bool:
 
 
 def _encode_binary(s: StateSample) -> tuple[bytes, bytes]:
+    # the drone encodes every cycle: try the straight path first and fall back to the checked
+    # one (which saturates and names bad fields) only when a value needs it
+    fast = _encode_binary_fast(s)
+    return fast if fast is not None else _encode_binary_checked(s)
+
+
+def _encode_binary_fast(s: StateSample) -> tuple[bytes, bytes] | None:
+    try:
+        seq = s.seq & 0xFF
+        t_ms = s.t_ms & 0xFFFF
+        status = bool(s.armed) | bool(s.failsafe) << 1 | bool(s.gnss_fix) << 2 \
+            | bool(s.estimator_ok) << 3
+        if None in (s.armed, s.failsafe, s.gnss_fix, s.estimator_ok) \
+                or type(s.seq) is bool or type(s.t_ms) is bool:
+            return None
+        deg, rem = math.degrees, math.remainder
+        ints = (round(rem(deg(s.roll_rad), 360.0) * 100.0),
+                round(rem(deg(s.pitch_rad), 360.0) * 100.0),
+                round(rem(deg(s.yaw_rad), 360.0) * 100.0),
+                round(deg(s.p_rad_s) * 10.0), round(deg(s.q_rad_s) * 10.0),
+                round(deg(s.r_rad_s) * 10.0),
+                round(s.u_m_s * 1000.0), round(s.v_m_s * 1000.0), round(s.w_m_s * 1000.0),
+                round(s.x_m * 1000.0), round(s.y_m * 1000.0), round(s.z_m * 1000.0),
+                round(s.vbat_v * 1000.0))
+    except (TypeError, ValueError, OverflowError, AttributeError):
+        return None  # None, NaN or inf somewhere: the checked path explains or saturates
+    lo16, hi16 = _I16
+    for v in ints[3:9]:
+        if not lo16 <= v <= hi16:
+            return None
+    for v in ints[9:12]:
+        if not _I32[0] <= v <= _I32[1]:
+            return None
+    if not 0 <= ints[12] <= _U16[1]:
+        return None
+    return (_L_BIN.pack(KEY_L, seq, t_ms, *ints[0:6], status),
+            _Q_BIN.pack(KEY_Q, seq, *ints[6:13]))
+
+
+def _encode_binary_checked(s: StateSample) -> tuple[bytes, bytes]:
     seq = _integer(s.seq, "seq") & 0xFF
     angles = [_fixed(_wrap_deg(getattr(s, n), n), 100.0, (-_ANGLE_LIMIT, _ANGLE_LIMIT), n)
               for n in ("roll_rad", "pitch_rad", "yaw_rad")]
@@ -189,6 +229,26 @@ def _decode_q_binary(data: bytes) -> dict:
     _, seq, u, v, w, x, y, z, vbat = _Q_BIN.unpack(data)
     return {"seq": seq, "u_m_s": u / 1000, "v_m_s": v / 1000, "w_m_s": w / 1000,
             "x_m": x / 1000, "y_m": y / 1000, "z_m": z / 1000, "vbat_v": vbat / 1000}
+
+
+def _decode_state_binary(l_packet: bytes, q_packet: bytes) -> StateSample:
+    # one pass, no intermediate dicts: the ground station decodes every cycle
+    _check_packet(l_packet, KEY_L, _L_BIN.size, "binary")
+    _check_packet(q_packet, KEY_Q, _Q_BIN.size, "binary")
+    _, seq, t_ms, roll, pitch, yaw, p, q, r, status = _L_BIN.unpack(l_packet)
+    _, seq_q, u, v, w, x, y, z, vbat = _Q_BIN.unpack(q_packet)
+    if not (-_ANGLE_LIMIT <= roll <= _ANGLE_LIMIT and -_ANGLE_LIMIT <= pitch <= _ANGLE_LIMIT
+            and -_ANGLE_LIMIT <= yaw <= _ANGLE_LIMIT) or status & 0xF0:
+        _decode_l_binary(l_packet)  # raises the precise error
+    if seq != seq_q:
+        raise DecodeError(f"L seq {seq} and Q seq {seq_q} differ: not the same cycle")
+    k_deg, k_rate = math.pi / 18000.0, math.pi / 1800.0
+    return StateSample(seq=seq, t_ms=t_ms, roll_rad=roll * k_deg, pitch_rad=pitch * k_deg,
+                       yaw_rad=yaw * k_deg, p_rad_s=p * k_rate, q_rad_s=q * k_rate,
+                       r_rad_s=r * k_rate, u_m_s=u / 1000, v_m_s=v / 1000, w_m_s=w / 1000,
+                       x_m=x / 1000, y_m=y / 1000, z_m=z / 1000, vbat_v=vbat / 1000,
+                       armed=bool(status & 1), failsafe=bool(status & 2),
+                       gnss_fix=bool(status & 4), estimator_ok=bool(status & 8))
 
 
 # --------------------------------------------------------------------------- ascii (§2.2)
@@ -317,6 +377,8 @@ def decode_state(l_packet: bytes, q_packet: bytes, fmt: str = "binary") -> State
     DecodeError
         Either packet is malformed, or (binary) their seq differ.
     """
+    if fmt == "binary":
+        return _decode_state_binary(l_packet, q_packet)
     half_l = decode_l(l_packet, fmt)
     half_q = decode_q(q_packet, fmt)
     if half_l.get("seq") != half_q.get("seq"):

@@ -1,16 +1,16 @@
-"""One ground-station control cycle: decoded state in, PWM command out."""
+"""One ground-station control cycle: state and setpoint in, PWM command out."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from protocol.preset import VehicleParams
 from protocol.pwm import PwmCommand
+from protocol.preset import VehicleParams
 from protocol.state_packets import StateSample
 
 from .controller import LqrController
 from .lqr import LqrDesign
-from .reference import Reference, flat_reference
+from .reference import FlatPoint, Reference, flat_reference
 
 
 def state_from_sample(sample: StateSample, *, last_xy=(0.0, 0.0)) -> np.ndarray:
@@ -27,38 +27,37 @@ def state_from_sample(sample: StateSample, *, last_xy=(0.0, 0.0)) -> np.ndarray:
 
 
 class ControlLoop:
-    """Tracks a trajectory with an LQR; one :meth:`step` per received state.
+    """LQR about a flat-output setpoint; one :meth:`step` per received state.
 
     Parameters
     ----------
     params : VehicleParams
     design : LqrDesign
-    trajectory : object with ``sample(t_s) -> FlatPoint``
-        What to fly; time is measured from ``t0_us``.
-    t0_us : int
-        Ground-station time at which the trajectory starts.
     """
 
-    def __init__(self, params: VehicleParams, design: LqrDesign, trajectory, *, t0_us: int = 0):
+    def __init__(self, params: VehicleParams, design: LqrDesign):
         self.params = params
         self.controller = LqrController(design, params)
-        self.trajectory = trajectory
-        self.t0_us = int(t0_us)
         self.dt_s = 1.0 / params.rates.control_hz
+        self.off_pwm = tuple(self.controller.actuation.motors_off_pwm().tolist())
         self.last_reference: Reference | None = None
-        self._static = getattr(trajectory, "is_static", False)
-        self._static_ref: Reference | None = None
+        self.last_pwm_us: tuple[int, ...] = self.off_pwm
+        self._last_setpoint: FlatPoint | None = None
 
-    def reference_at(self, now_us: int) -> Reference:
-        if self._static:  # a Hold: the same reference every cycle
-            if self._static_ref is None:
-                self._static_ref = flat_reference(self.params, self.trajectory.sample(0.0))
-            return self._static_ref
-        return flat_reference(self.params, self.trajectory.sample((now_us - self.t0_us) / 1e6))
+    def reference_for(self, setpoint: FlatPoint) -> Reference:
+        # a held setpoint is the same object every cycle: compute its reference once
+        if setpoint is not self._last_setpoint or self.last_reference is None:
+            self.last_reference = flat_reference(self.params, setpoint)
+            self._last_setpoint = setpoint
+        return self.last_reference
 
-    def step(self, x: np.ndarray, now_us: int, seq: int | None = None) -> PwmCommand:
-        """The PWM answer to state ``x`` received at ``now_us``."""
-        ref = self.reference_at(now_us)
-        self.last_reference = ref
-        pwm = self.controller.pwm(x, ref, self.dt_s)
-        return PwmCommand(seq=seq, pwm_us=tuple(int(p) for p in pwm))
+    def step(self, x: np.ndarray, setpoint: FlatPoint | None, *, seq: int | None = None,
+             command: str = "none") -> PwmCommand:
+        """The PWM answer to state ``x``; ``setpoint`` None means motors off (and a reset)."""
+        if setpoint is None:
+            self.controller.reset()
+            self.last_pwm_us = self.off_pwm
+        else:
+            pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s)
+            self.last_pwm_us = tuple(pwm.tolist())
+        return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)

@@ -16,11 +16,16 @@ class Hold:
 
     pos_ned_m: np.ndarray
     yaw_rad: float = 0.0
-    is_static = True  # the reference never changes: callers may compute it once
+    _point: FlatPoint = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        zero = np.zeros(3)
+        object.__setattr__(self, "_point", FlatPoint(np.asarray(self.pos_ned_m, float), zero,
+                                                     zero, self.yaw_rad))
 
     def sample(self, t_s: float) -> FlatPoint:
-        zero = np.zeros(3)
-        return FlatPoint(np.asarray(self.pos_ned_m, float), zero, zero, self.yaw_rad)
+        # the same object every time, so a controller can compute its reference once
+        return self._point
 
 
 @dataclass(frozen=True)

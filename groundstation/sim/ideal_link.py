@@ -23,7 +23,7 @@ def sample_from_truth(plant: Plant, seq: int, t_us: int) -> StateSample:
 
     Honestly named: this is what a perfect estimator would report, quantised only by the wire.
     """
-    x = plant.x
+    x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
     return StateSample(seq=seq & 0xFF, t_ms=(t_us // 1000) & 0xFFFF, roll_rad=x[0],
                        pitch_rad=x[1], yaw_rad=x[2], p_rad_s=x[3], q_rad_s=x[4], r_rad_s=x[5],
                        u_m_s=x[6], v_m_s=x[7], w_m_s=x[8], x_m=x[9], y_m=x[10], z_m=x[11],

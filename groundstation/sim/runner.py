@@ -15,7 +15,7 @@ from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler, s_to_us
 from protocol.preset import VehicleParams
 
-from ..autopilot import Autopilot
+from ..autopilot import Autopilot, TrajectoryPilot
 from ..control.loop import ControlLoop
 from ..control.lqr import design_lqr
 from .ideal_link import IdealLinkVehicle
@@ -59,9 +59,9 @@ class Flight:
         self.scheduler = Scheduler()
         self.plant = Plant(params, state12=scenario.state0, hovering=True, on_ground=False)
         self.scheduler.add_world(self.plant)
-        self.loop = ControlLoop(params, design_for(params, options.controller),
-                                scenario.trajectory)
-        self.autopilot = Autopilot(self.loop, fmt=options.fmt)
+        self.loop = ControlLoop(params, design_for(params, options.controller))
+        self.autopilot = Autopilot(self.loop, TrajectoryPilot(scenario.trajectory),
+                                   fmt=options.fmt)
         self.vehicle = IdealLinkVehicle(self.scheduler, self.plant,
                                         self.autopilot.on_state_packets, fmt=options.fmt)
         self.recorder = FlightRecorder()
