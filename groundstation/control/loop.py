@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from protocol.pwm import PwmCommand
 from protocol.preset import VehicleParams
+from protocol.pwm import PwmCommand
 from protocol.state_packets import StateSample
 
 from .controller import LqrController
