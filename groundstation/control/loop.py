@@ -10,6 +10,7 @@ from protocol.state_packets import StateSample
 
 from .controller import LqrController
 from .lqr import LqrDesign
+from .predictor import StatePredictor
 from .reference import FlatPoint, Reference, flat_reference
 
 
@@ -33,11 +34,16 @@ class ControlLoop:
     ----------
     params : VehicleParams
     design : LqrDesign
+    predictor : StatePredictor, optional
+        Latency compensation: the gain acts on the state predicted at the moment the answer
+        takes effect, given the command the drone flies meanwhile (the previous one).
     """
 
-    def __init__(self, params: VehicleParams, design: LqrDesign):
+    def __init__(self, params: VehicleParams, design: LqrDesign, *,
+                 predictor: StatePredictor | None = None):
         self.params = params
         self.controller = LqrController(design, params)
+        self.predictor = predictor
         self.dt_s = 1.0 / params.rates.control_hz
         self.off_pwm = tuple(self.controller.actuation.motors_off_pwm().tolist())
         self.last_reference: Reference | None = None
@@ -58,6 +64,10 @@ class ControlLoop:
             self.controller.reset()
             self.last_pwm_us = self.off_pwm
         else:
+            if self.predictor is not None:
+                act = self.controller.actuation
+                flying = act.wrench_from_command(act.command_from_pwm(self.last_pwm_us))
+                x = self.predictor.predict(x, flying)
             pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s)
             self.last_pwm_us = tuple(pwm.tolist())
         return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)

@@ -1,0 +1,44 @@
+"""Latency compensation predicts the plant over the link delay far better than no prediction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from firmware_sim.plant import Plant
+from groundstation.control.linearise import hover_model
+from groundstation.control.predictor import StatePredictor
+from protocol.mixer import Actuation
+from protocol.preset import load_preset
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 70.0, -135.0])
+def test_prediction_over_the_ack_payload_delay(yaw_deg):
+    params = load_preset("leuven")  # no motor lag: the wrench applies at once, as modelled
+    x0 = np.zeros(12)
+    x0[:3] = (0.05, -0.04, math.radians(yaw_deg))
+    x0[3:6] = (0.3, -0.2, 0.1)
+    x0[6:9] = (1.0, -0.5, 0.2)
+    x0[9:12] = (3.0, -1.0, -5.0)
+    wrench = np.array([params.mass_kg * params.gravity_m_s2 * 1.05, 0.002, -0.001, 0.0005])
+    act = Actuation(params)
+    plant = Plant(params, state12=x0, on_ground=False)
+    omega_sq, _ = act.mixer.allocate(wrench)
+    plant.set_command(np.sqrt(omega_sq))
+    delay_s = 0.0106
+    plant.advance_to(10_600)
+    truth = plant.state12
+    predicted = StatePredictor(hover_model(params), delay_s).predict(x0, wrench)
+    err_pred = np.abs(predicted - truth)
+    err_none = np.abs(x0 - truth)
+    for i in (0, 1, 6, 7, 9, 10, 11):
+        assert err_pred[i] < 0.2 * err_none[i] + 1e-6, i
+    # body rates also carry the gyroscopic p*r, q*r terms the hover model leaves out
+    for i in (3, 4):
+        assert err_pred[i] < 0.3 * err_none[i], i
+
+
+def test_zero_delay_is_the_identity():
+    x = np.arange(12.0) * 0.01
+    pred = StatePredictor(hover_model(load_preset("kth")), 0.0)
+    np.testing.assert_array_equal(pred.predict(x, np.zeros(4)), x)
