@@ -1,0 +1,246 @@
+"""The drone's position/velocity Kalman filter (filterpy), multi-rate, with delayed GNSS fixes.
+
+Call order for the MCU loop (all times integer µs on the simulation clock):
+
+1. :meth:`PositionKf.start` at arming (state = the arming point, at rest).
+2. Every IMU sample: :meth:`predict` with ``a_ned = R(euler) a_frd`` and the sample's ``t_us``.
+3. When a barometer sample arrives: :meth:`update_baro` (after the predict of the same tick).
+4. When a GNSS fix arrives (at its ``t_us``, i.e. after its latency): :meth:`update_gnss` with
+   its position converted to NED from the arming origin, its velocity, and its ``t_fix_us``.
+
+With ``design.compensate_latency`` the fix is applied to the state as it was at ``t_fix_us`` and
+the predictions and baro updates since then are replayed from a short log: for a linear filter
+this gives exactly the estimate an undelayed fix would have given.
+
+filterpy keeps ``x`` as an (n, 1) column; every vector handed to it here is shaped (k, 1), since a
+1-D ``u`` in ``predict(u=...)`` silently turns ``x`` into an (n, n) matrix (FIELD-NOTES).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from protocol.frames import rot_body_to_ned
+
+from .kf_designs import DiscreteModel, KfDesign
+
+_H_POS_XY = np.zeros((2, 9))
+_H_POS_XY[0, 0] = _H_POS_XY[1, 1] = 1.0
+_H_VEL_XY = np.zeros((2, 9))
+_H_VEL_XY[0, 3] = _H_VEL_XY[1, 4] = 1.0
+_H_Z = np.zeros((1, 9))
+_H_Z[0, 2] = 1.0
+
+
+@dataclass(frozen=True)
+class PositionEstimate:
+    """The filter's output at ``t_us`` (NED from the arming point).
+
+    Attributes
+    ----------
+    t_us : int
+    pos_ned_m, vel_ned_m_s, accel_bias_ned_m_s2 : ndarray (3,)
+        The bias is zero for a design without bias states.
+    pos_sigma_m, vel_sigma_m_s : ndarray (3,)
+        Square roots of the covariance diagonal.
+    """
+
+    t_us: int
+    pos_ned_m: np.ndarray
+    vel_ned_m_s: np.ndarray
+    accel_bias_ned_m_s2: np.ndarray
+    pos_sigma_m: np.ndarray
+    vel_sigma_m_s: np.ndarray
+
+
+@dataclass
+class _Event:
+    t_us: int
+    kind: str            # "predict", "baro", "gnss"
+    data: tuple
+    x_before: np.ndarray | None = None
+    p_before: np.ndarray | None = None
+    t_before_us: int = 0
+
+
+class PositionKf:
+    """Multi-rate position/velocity filter running a :class:`~.kf_designs.KfDesign`.
+
+    Parameters
+    ----------
+    design : KfDesign
+    history_s : float
+        How far back a delayed GNSS fix may reach; older fixes are applied late and counted in
+        ``stale_fixes``.
+
+    Attributes
+    ----------
+    rejected : dict
+        Measurements refused by the innovation gate, per kind.
+    stale_fixes : int
+    """
+
+    def __init__(self, design: KfDesign, history_s: float = 0.5):
+        self.design = design
+        n = design.n_states
+        self._kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=3)
+        self._h_pos, self._h_vel, self._h_z = _H_POS_XY[:, :n], _H_VEL_XY[:, :n], _H_Z[:, :n]
+        self._r_pos = np.eye(2) * design.gnss_pos_sigma_m ** 2
+        self._r_vel = (None if design.gnss_vel_sigma_m_s is None
+                       else np.eye(2) * design.gnss_vel_sigma_m_s ** 2)
+        self._r_z = np.array([[design.baro_sigma_m ** 2]])
+        self._models: dict[int, DiscreteModel] = {}
+        self._log: deque[_Event] = deque()
+        self._history_us = round(history_s * 1e6)
+        self._t_us: int | None = None
+        self.last_gnss_t_us: int | None = None
+        self.rejected = {"gnss_pos": 0, "gnss_vel": 0, "baro": 0}
+        self.stale_fixes = 0
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def start(self, t_us: int, pos_ned_m=(0.0, 0.0, 0.0), vel_ned_m_s=(0.0, 0.0, 0.0)) -> None:
+        """(Re)initialise at ``t_us``: position and velocity given, bias zero, P = P0."""
+        n = self.design.n_states
+        x = np.zeros((n, 1))
+        x[0:3, 0] = pos_ned_m
+        x[3:6, 0] = vel_ned_m_s
+        self._kf.x = x
+        self._kf.P = np.diag(self.design.p0_diag).astype(float)
+        self._t_us = int(t_us)
+        self._log.clear()
+        self.last_gnss_t_us = None
+
+    @property
+    def started(self) -> bool:
+        return self._t_us is not None
+
+    @property
+    def t_us(self) -> int:
+        """Time of the current estimate, µs."""
+        self._require_started()
+        return self._t_us
+
+    # -- the three inputs ----------------------------------------------------------------
+    def predict(self, accel_ned_m_s2, t_us: int) -> None:
+        """Propagate to ``t_us`` with ``accel_ned_m_s2`` (m/s^2, NED, gravity removed) held
+        over the step since the previous call."""
+        self._require_started()
+        dt_us = int(t_us) - self._t_us
+        if dt_us <= 0:
+            raise ValueError(f"predict to t_us={t_us} is not after the estimate ({self._t_us})")
+        u = np.asarray(accel_ned_m_s2, dtype=float).reshape(3, 1)
+        self._apply(_Event(int(t_us), "predict", (u, dt_us)))
+        self._prune()
+
+    def update_baro(self, z_m: float) -> bool:
+        """Barometer altitude as NED z (``-altitude above the arming point``), m.  Returns
+        False if the innovation gate rejected it."""
+        self._require_started()
+        return self._apply(_Event(self._t_us, "baro", (float(z_m),)))
+
+    def update_gnss(self, pos_ne_m, vel_ne_m_s, t_fix_us: int) -> bool:
+        """A GNSS fix: north/east position from the arming origin (m), horizontal velocity
+        (m/s, or None), describing the instant ``t_fix_us``.  Returns False if the position was
+        rejected by the gate."""
+        self._require_started()
+        pos = np.asarray(pos_ne_m, dtype=float)[:2].reshape(2, 1)
+        vel = None if vel_ne_m_s is None else np.asarray(vel_ne_m_s, dtype=float).reshape(2, 1)
+        t_fix = int(t_fix_us)
+        self.last_gnss_t_us = t_fix
+        if not self.design.compensate_latency or t_fix >= self._t_us:
+            return self._apply(_Event(self._t_us, "gnss", (pos, vel)))
+        return self._insert_delayed(_Event(t_fix, "gnss", (pos, vel)))
+
+    # -- outputs -------------------------------------------------------------------------
+    def estimate(self) -> PositionEstimate:
+        self._require_started()
+        x = self._kf.x[:, 0]
+        sig = np.sqrt(np.diag(self._kf.P))
+        bias = x[6:9].copy() if self.design.n_states == 9 else np.zeros(3)
+        return PositionEstimate(self._t_us, x[0:3].copy(), x[3:6].copy(), bias,
+                                sig[0:3].copy(), sig[3:6].copy())
+
+    def healthy(self, now_us: int, gnss_timeout_s: float = 1.0, max_pos_sigma_m: float = 5.0
+                ) -> bool:
+        """Started, a GNSS fix within ``gnss_timeout_s``, and horizontal sigma bounded."""
+        if self._t_us is None or self.last_gnss_t_us is None:
+            return False
+        if now_us - self.last_gnss_t_us > gnss_timeout_s * 1e6:
+            return False
+        return bool(np.all(np.sqrt(np.diag(self._kf.P)[:2]) < max_pos_sigma_m))
+
+    # -- internals -----------------------------------------------------------------------
+    def _require_started(self) -> None:
+        if self._t_us is None:
+            raise RuntimeError("PositionKf.start() has not been called")
+
+    def _model(self, dt_us: int) -> DiscreteModel:
+        model = self._models.get(dt_us)
+        if model is None:
+            model = self.design.discrete(dt_us * 1e-6)
+            if len(self._models) < 64:      # IMU jitter must not grow the cache without bound
+                self._models[dt_us] = model
+        return model
+
+    def _apply(self, event: _Event) -> bool:
+        """Run one event on the filter, logging the state it started from."""
+        kf = self._kf
+        event.x_before, event.p_before = kf.x.copy(), kf.P.copy()
+        event.t_before_us = self._t_us
+        ok = True
+        if event.kind == "predict":
+            u, dt_us = event.data
+            f, bd, q = self._model(dt_us)
+            kf.predict(u=u, B=bd, F=f, Q=q)
+            self._t_us = event.t_us
+        elif event.kind == "baro":
+            ok = self._gated_update(np.array([[event.data[0]]]), self._r_z, self._h_z, "baro")
+        else:
+            pos, vel = event.data
+            ok = self._gated_update(pos, self._r_pos, self._h_pos, "gnss_pos")
+            if vel is not None and self._r_vel is not None:
+                self._gated_update(vel, self._r_vel, self._h_vel, "gnss_vel")
+        self._log.append(event)
+        return ok
+
+    def _gated_update(self, z: np.ndarray, r: np.ndarray, h: np.ndarray, kind: str) -> bool:
+        kf = self._kf
+        gate = self.design.gate_nis
+        if gate is not None:
+            innov = z - h @ kf.x
+            s = h @ kf.P @ h.T + r
+            if (innov.T @ np.linalg.solve(s, innov)).item() > gate:
+                self.rejected[kind] += 1
+                return False
+        kf.update(z, R=r, H=h)
+        return True
+
+    def _insert_delayed(self, event: _Event) -> bool:
+        """Apply ``event`` where it belongs in time, then replay everything after it."""
+        log = self._log
+        idx = next((i for i, e in enumerate(log) if e.t_us > event.t_us), len(log))
+        if not log or (idx == 0 and event.t_us < log[0].t_before_us):   # beyond the history
+            self.stale_fixes += 1
+            event.t_us = self._t_us
+            return self._apply(event)
+        later = [log.pop() for _ in range(len(log) - idx)][::-1]
+        first = later[0]
+        self._kf.x, self._kf.P, self._t_us = first.x_before, first.p_before, first.t_before_us
+        ok = self._apply(event)
+        for e in later:
+            self._apply(e)
+        return ok
+
+    def _prune(self) -> None:
+        horizon = self._t_us - self._history_us
+        while len(self._log) > 1 and self._log[1].t_us < horizon:
+            self._log.popleft()
+
+
+def body_velocity_frd(euler_rad, vel_ned_m_s) -> np.ndarray:
+    """Body velocity u, v, w (m/s) from a NED velocity and the attitude: ``R^T v``."""
+    return rot_body_to_ned(*(float(a) for a in euler_rad)).T @ np.asarray(vel_ned_m_s, float)
