@@ -1,0 +1,10 @@
+"""Drone-side estimation: the rate filter, the position/velocity Kalman filter, the arming
+origin, and an offline evaluation over analytic trajectories."""
+
+from .kf_designs import KfDesign, thesis_design, zoh_design
+from .nav_origin import NavOrigin, OriginCollector
+from .position_kf import PositionEstimate, PositionKf, body_velocity_frd
+from .rate_filter import RateFilter
+
+__all__ = ["KfDesign", "NavOrigin", "OriginCollector", "PositionEstimate", "PositionKf",
+           "RateFilter", "body_velocity_frd", "thesis_design", "zoh_design"]
