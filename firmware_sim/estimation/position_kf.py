@@ -132,7 +132,7 @@ class PositionKf:
         dt_us = int(t_us) - self._t_us
         if dt_us <= 0:
             raise ValueError(f"predict to t_us={t_us} is not after the estimate ({self._t_us})")
-        u = np.asarray(accel_ned_m_s2, dtype=float).reshape(3, 1)
+        u = _finite(accel_ned_m_s2, 3, "acceleration")
         self._apply(_Event(int(t_us), "predict", (u, dt_us)))
         self._prune()
 
@@ -140,20 +140,24 @@ class PositionKf:
         """Barometer altitude as NED z (``-altitude above the arming point``), m.  Returns
         False if the innovation gate rejected it."""
         self._require_started()
-        return self._apply(_Event(self._t_us, "baro", (float(z_m),)))
+        z = float(_finite([z_m], 1, "barometer z")[0, 0])
+        return self._apply(_Event(self._t_us, "baro", (z,)))
 
     def update_gnss(self, pos_ne_m, vel_ne_m_s, t_fix_us: int) -> bool:
         """A GNSS fix: north/east position from the arming origin (m), horizontal velocity
         (m/s, or None), describing the instant ``t_fix_us``.  Returns False if the position was
         rejected by the gate."""
         self._require_started()
-        pos = np.asarray(pos_ne_m, dtype=float)[:2].reshape(2, 1)
-        vel = None if vel_ne_m_s is None else np.asarray(vel_ne_m_s, dtype=float).reshape(2, 1)
+        pos = _finite(np.asarray(pos_ne_m, dtype=float)[:2], 2, "GNSS position")
+        vel = None if vel_ne_m_s is None else _finite(vel_ne_m_s, 2, "GNSS velocity")
         t_fix = int(t_fix_us)
-        self.last_gnss_t_us = t_fix
         if not self.design.compensate_latency or t_fix >= self._t_us:
-            return self._apply(_Event(self._t_us, "gnss", (pos, vel)))
-        return self._insert_delayed(_Event(t_fix, "gnss", (pos, vel)))
+            ok = self._apply(_Event(self._t_us, "gnss", (pos, vel)))
+        else:
+            ok = self._insert_delayed(_Event(t_fix, "gnss", (pos, vel)))
+        if ok:
+            self.last_gnss_t_us = t_fix
+        return ok
 
     # -- outputs -------------------------------------------------------------------------
     def estimate(self) -> PositionEstimate:
@@ -166,7 +170,8 @@ class PositionKf:
 
     def healthy(self, now_us: int, gnss_timeout_s: float = 1.0, max_pos_sigma_m: float = 5.0
                 ) -> bool:
-        """Started, a GNSS fix within ``gnss_timeout_s``, and horizontal sigma bounded."""
+        """Started, an accepted GNSS fix within ``gnss_timeout_s``, horizontal sigma bounded
+        (the status bit "estimator healthy" of PROTOCOL.md)."""
         if self._t_us is None or self.last_gnss_t_us is None:
             return False
         if now_us - self.last_gnss_t_us > gnss_timeout_s * 1e6:
@@ -239,6 +244,14 @@ class PositionKf:
         horizon = self._t_us - self._history_us
         while len(self._log) > 1 and self._log[1].t_us < horizon:
             self._log.popleft()
+
+
+def _finite(values, n: int, what: str) -> np.ndarray:
+    """``values`` as an (n, 1) column; NaN/inf (a reading without a fix) must not reach P."""
+    col = np.asarray(values, dtype=float).reshape(n, 1)
+    if not np.all(np.isfinite(col)):
+        raise ValueError(f"{what} is not finite: {col.ravel().tolist()}")
+    return col
 
 
 def body_velocity_frd(euler_rad, vel_ned_m_s) -> np.ndarray:

@@ -136,6 +136,18 @@ def test_bad_call_order_is_refused():
         kf.predict([0, 0, 0], DT_US)
 
 
+def test_non_finite_inputs_are_refused_before_they_reach_the_state():
+    kf = PositionKf(zoh_design())
+    kf.start(0)
+    with pytest.raises(ValueError):
+        kf.predict([0.0, math.nan, 0.0], DT_US)
+    with pytest.raises(ValueError):
+        kf.update_gnss([math.nan, math.nan], None, 0)
+    with pytest.raises(ValueError):
+        kf.update_baro(math.inf)
+    assert np.all(np.isfinite(kf._kf.x)) and kf.t_us == 0
+
+
 def test_healthy_needs_a_recent_fix():
     kf = PositionKf(zoh_design())
     assert not kf.healthy(0)
@@ -145,6 +157,9 @@ def test_healthy_needs_a_recent_fix():
     kf.update_gnss([0, 0], [0, 0], DT_US)
     assert kf.healthy(DT_US)
     assert not kf.healthy(DT_US + 1_100_000)
+    kf.predict([0, 0, 0], 2 * DT_US)
+    kf.update_gnss([80.0, 0], [0, 0], 2 * DT_US)           # rejected: does not refresh health
+    assert kf.last_gnss_t_us == DT_US
 
 
 def test_bias_states_learn_a_constant_accelerometer_bias():
