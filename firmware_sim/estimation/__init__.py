@@ -3,8 +3,10 @@ origin, and an offline evaluation over analytic trajectories."""
 
 from .kf_designs import KfDesign, thesis_design, zoh_design
 from .nav_origin import NavOrigin, OriginCollector
+from .navigator import NavConfig, Navigator
 from .position_kf import PositionEstimate, PositionKf, body_velocity_frd
 from .rate_filter import RateFilter
 
-__all__ = ["KfDesign", "NavOrigin", "OriginCollector", "PositionEstimate", "PositionKf",
-           "RateFilter", "body_velocity_frd", "thesis_design", "zoh_design"]
+__all__ = ["KfDesign", "NavConfig", "NavOrigin", "Navigator", "OriginCollector",
+           "PositionEstimate", "PositionKf", "RateFilter", "body_velocity_frd", "thesis_design",
+           "zoh_design"]

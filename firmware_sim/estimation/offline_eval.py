@@ -1,10 +1,9 @@
 """Offline evaluation: sensors + position filter over an analytic truth, per-state RMSE.
 
-This is the MCU loop's estimation path without the plant or the radio, in the order the MCU
-will run it (see :mod:`.position_kf`): IMU at 100 Hz -> predict; baro at 25 Hz -> update; GNSS
-fixes delivered ``latency`` after they were taken -> update.  Before arming (while the truth sits
-on the ground) fixes and pressures go to the :class:`~.nav_origin.OriginCollector`; at arming the
-origin is frozen and the filter starts.
+This is the MCU loop's estimation path without the plant or the radio: raw readings into a
+:class:`~.navigator.Navigator` in the order the MCU will deliver them (IMU at 100 Hz; baro at
+25 Hz; GNSS fixes ``latency`` after they were taken).  Before arming (while the truth sits on the
+ground) fixes and pressures build the origin; at arming it is frozen and the filter starts.
 
 The sensor streams are generated once per seed (:func:`simulate_sensors`) and every filter design
 runs on the same streams (:func:`run_filter`), so designs are compared on identical data.
@@ -20,19 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from firmware_sim.sensors import (
-    Bmp280,
-    Bmp280Config,
-    Bno055,
-    Bno055Config,
-    Gnss,
-    GnssConfig,
-    to_frd,
-)
+from firmware_sim.sensors import Bmp280, Bmp280Config, Bno055, Bno055Config, Gnss, GnssConfig
 
 from .kf_designs import KfDesign, thesis_design, zoh_design
-from .nav_origin import OriginCollector
-from .position_kf import PositionKf
+from .navigator import NavConfig, Navigator
 from .trajectories import EllipseTrajectory, HoverTrajectory, Trajectory
 
 IMU_PERIOD_US = 10_000
@@ -46,15 +36,18 @@ class SensorLog:
     ----------
     arm_us : int
         Arming time; the evaluation window starts here.
-    ticks : list of (t_us, accel_ned, baro_reading | None, [gnss readings due])
-    truth_pos, truth_vel : ndarray (n, 3)
-        Truth at each tick, NED from the origin (= the arming point).
+    declination_deg : float
+        The site's declination (what the navigator must be told).
+    ticks : list of (t_us, Bno055Reading, Bmp280Reading or None, [GnssReading due now])
+        Every IMU tick from t = 0, in the order the MCU would handle them.
+    truth_pos, truth_vel : list of ndarray (3,)
+        Truth at each tick from ``arm_us`` on, NED from the origin (= the arming point).
     gnss_truth : dict
         Truth position at each fix's ``t_fix_us`` (for the raw-GNSS error).
     """
 
     arm_us: int
-    collector: OriginCollector
+    declination_deg: float
     ticks: list = field(default_factory=list)
     truth_pos: list = field(default_factory=list)
     truth_vel: list = field(default_factory=list)
@@ -64,9 +57,10 @@ class SensorLog:
 def simulate_sensors(trajectory: Trajectory, duration_s: float, seed: int, *,
                      bno: Bno055Config | None = None, gnss: GnssConfig | None = None,
                      baro: Bmp280Config | None = None, arm_s: float | None = None) -> SensorLog:
-    """Sample the three drone sensors along ``trajectory`` for ``duration_s`` after arming.
+    """Sample the three drone sensors along ``trajectory`` until ``duration_s`` after arming.
 
-    Arming happens at ``arm_s`` (default: the trajectory's take-off time).
+    Arming happens at ``arm_s`` (default: the trajectory's take-off time).  Generators are
+    spawned from ``seed`` in the order BNO055, GNSS, BMP280.
     """
     rng_bno, rng_gnss, rng_baro = (np.random.default_rng(s)
                                    for s in np.random.SeedSequence(seed).spawn(3))
@@ -74,26 +68,18 @@ def simulate_sensors(trajectory: Trajectory, duration_s: float, seed: int, *,
     imu, rx, bmp = (Bno055(bno_cfg, rng_bno), Gnss(gnss or GnssConfig(), rng_gnss),
                     Bmp280(baro or Bmp280Config(), rng_baro))
     arm_us = round((trajectory.takeoff_s if arm_s is None else arm_s) * 1e6)
-    log = SensorLog(arm_us, OriginCollector())
+    log = SensorLog(arm_us, bno_cfg.declination_deg)
     pending = []
-    end_us = arm_us + round(duration_s * 1e6)
-    for t_us in range(0, end_us + 1, IMU_PERIOD_US):
+    for t_us in range(0, arm_us + round(duration_s * 1e6) + 1, IMU_PERIOD_US):
         truth = trajectory.truth(t_us)
-        accel = to_frd(imu.sample(truth), bno_cfg.declination_deg).accel_ned_m_s2()
-        baro = bmp.sample(truth) if t_us % bmp.period_us == 0 else None
+        baro_reading = bmp.sample(truth) if t_us % bmp.period_us == 0 else None
         if t_us % rx.period_us == 0:
             pending.append(rx.sample(truth))
             log.gnss_truth[t_us] = truth.pos_ned_m
-        due = [r for r in pending if r.t_us <= t_us]
+        log.ticks.append((t_us, imu.sample(truth), baro_reading,
+                          [r for r in pending if r.t_us <= t_us]))
         pending = [r for r in pending if r.t_us > t_us]
-        if t_us <= arm_us:
-            for r in due:
-                log.collector.add_gnss(r)
-            if baro is not None:
-                log.collector.add_baro(baro)
         if t_us >= arm_us:
-            log.ticks.append((t_us, accel, baro if t_us > arm_us else None,
-                              due if t_us > arm_us else []))
             log.truth_pos.append(truth.pos_ned_m)
             log.truth_vel.append(truth.vel_ned_m_s)
     return log
@@ -122,26 +108,24 @@ def _rmse(err: np.ndarray) -> tuple[float, ...]:
 
 
 def run_filter(log: SensorLog, design: KfDesign) -> EvalResult:
-    """Run ``design`` over ``log`` exactly as the MCU loop would; compare with the truth."""
-    origin = log.collector.freeze()
-    kf = PositionKf(design)
+    """Run ``design`` in a :class:`~.navigator.Navigator` over ``log``, as the MCU loop will,
+    arming at ``log.arm_us``; compare with the truth."""
+    nav = Navigator(NavConfig(declination_deg=log.declination_deg, design=design))
     est_pos, est_vel, raw_err = [], [], []
-    for t_us, accel, baro, fixes in log.ticks:
-        if not kf.started:
-            kf.start(t_us)
-        else:
-            kf.predict(accel, t_us)
+    for t_us, imu, baro, fixes in log.ticks:
+        nav.on_imu(imu)
         if baro is not None:
-            kf.update_baro(origin.baro_z_m(baro))
+            nav.on_baro(baro)
         for r in fixes:
-            if not r.fix:
-                continue
-            ned = origin.gnss_ned(r)
-            kf.update_gnss(ned[:2], r.vel_ne_m_s(), r.t_fix_us)
-            raw_err.append(ned[:2] - log.gnss_truth[r.t_fix_us][:2])
-        est = kf.estimate()
-        est_pos.append(est.pos_ned_m)
-        est_vel.append(est.vel_ned_m_s)
+            nav.on_gnss(r)
+            if nav.armed and r.fix:
+                raw_err.append(nav.origin.gnss_ned(r)[:2] - log.gnss_truth[r.t_fix_us][:2])
+        if t_us == log.arm_us:
+            nav.arm()
+        if nav.armed:
+            est = nav.estimate()
+            est_pos.append(est.pos_ned_m)
+            est_vel.append(est.vel_ned_m_s)
     pos_err = np.array(est_pos) - np.array(log.truth_pos)
     vel_err = np.array(est_vel) - np.array(log.truth_vel)
     n20 = round(20e6 / IMU_PERIOD_US)
@@ -150,7 +134,7 @@ def run_filter(log: SensorLog, design: KfDesign) -> EvalResult:
         design.name, _rmse(pos_err), _rmse(vel_err), _rmse(vel_err[:n20]),
         _rmse(vel_err[-n20:]), float(np.sqrt(np.mean(np.sum(pos_err[:, :2] ** 2, axis=1)))),
         float(np.sqrt(np.mean(np.sum(raw ** 2, axis=1)))) if len(raw) else math.nan,
-        dict(kf.rejected), kf.stale_fixes)
+        dict(nav.kf.rejected), nav.kf.stale_fixes)
 
 
 def default_designs() -> dict[str, KfDesign]:

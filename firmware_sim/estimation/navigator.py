@@ -1,0 +1,133 @@
+"""The drone's whole estimation path in one pure class: what the MCU loop calls.
+
+Raw readings in, the 12-state vector out:
+
+- ``on_imu(Bno055Reading)`` every IMU sample (100 Hz): sensor frame -> FRD, true yaw from the
+  magnetic heading and the declination, Butterworth on p, q, r, and (when armed) a Kalman
+  prediction with ``a_ned = R(euler) a_frd``.
+- ``on_baro(Bmp280Reading)``, ``on_gnss(GnssReading)`` as they arrive (GNSS: at the reading's
+  ``t_us``, i.e. after its latency).  Disarmed, they build the arming origin; armed, they update
+  the filter.
+- ``arm()`` freezes the origin (NED from the arming point, pressure reference) and starts the
+  filter at the last IMU time, at rest.  ``disarm()`` stops it.
+- ``state12()``: [roll, pitch, yaw, p, q, r, u, v, w, x, y, z] with filtered rates, body velocity
+  ``R^T v_ned`` and NED position (zeros for velocity/position while disarmed).
+
+Call ``on_imu`` before ``on_baro``/``on_gnss`` of the same tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_sim.sensors.bmp280 import Bmp280Reading
+from firmware_sim.sensors.bno055 import Bno055Reading, ImuFrd, to_frd
+from firmware_sim.sensors.gnss import GnssReading
+
+from .kf_designs import KfDesign, zoh_design
+from .nav_origin import NavOrigin, OriginCollector
+from .position_kf import PositionEstimate, PositionKf, body_velocity_frd
+from .rate_filter import RateFilter
+
+
+@dataclass(frozen=True)
+class NavConfig:
+    """Navigator settings.
+
+    Attributes
+    ----------
+    declination_deg : float
+        The site's magnetic declination, east positive (must match the field, not the model).
+    design : KfDesign
+        The position filter (default: ours, :func:`~.kf_designs.zoh_design`).
+    rate_cutoff_hz, imu_rate_hz : float
+        Butterworth cut-off and the IMU sample rate (KTH: 10 Hz at 100 Hz).
+    """
+
+    declination_deg: float = 7.0
+    design: KfDesign = field(default_factory=zoh_design)
+    rate_cutoff_hz: float = 10.0
+    imu_rate_hz: float = 100.0
+
+
+class Navigator:
+    """See the module docstring."""
+
+    def __init__(self, config: NavConfig | None = None):
+        self.config = config or NavConfig()
+        self.kf = PositionKf(self.config.design)
+        self._rates = RateFilter(self.config.rate_cutoff_hz, self.config.imu_rate_hz)
+        self._collector = OriginCollector()
+        self.origin: NavOrigin | None = None
+        self._imu: ImuFrd | None = None
+        self._filtered_rates = (0.0, 0.0, 0.0)
+        self.gnss_fix = False
+
+    @property
+    def armed(self) -> bool:
+        return self.origin is not None
+
+    def on_imu(self, reading: Bno055Reading) -> None:
+        first = self._imu is None
+        imu = to_frd(reading, self.config.declination_deg)
+        if first:
+            self._rates.reset(imu.rates_frd_rad_s)
+        self._filtered_rates = self._rates.step(*(float(w) for w in imu.rates_frd_rad_s))
+        self._imu = imu
+        if self.armed and imu.t_us > self.kf.t_us:
+            self.kf.predict(imu.accel_ned_m_s2(), imu.t_us)
+
+    def on_baro(self, reading: Bmp280Reading) -> None:
+        if self.armed:
+            self.kf.update_baro(self.origin.baro_z_m(reading))
+        else:
+            self._collector.add_baro(reading)
+
+    def on_gnss(self, reading: GnssReading) -> None:
+        self.gnss_fix = reading.fix
+        if not reading.fix:
+            return
+        if self.armed:
+            ned = self.origin.gnss_ned(reading)
+            self.kf.update_gnss(ned[:2], reading.vel_ne_m_s(), reading.t_fix_us)
+        else:
+            self._collector.add_gnss(reading)
+
+    @property
+    def ready_to_arm(self) -> bool:
+        """An IMU sample, a GNSS fix and a pressure have been seen."""
+        return self._imu is not None and self._collector.ready
+
+    def arm(self) -> NavOrigin:
+        """Freeze the origin and start the filter at the last IMU time; RuntimeError if not
+        :attr:`ready_to_arm`."""
+        if not self.ready_to_arm:
+            raise RuntimeError("cannot arm: need an IMU sample, a GNSS fix and a pressure")
+        self.origin = self._collector.freeze()
+        self.kf.start(self._imu.t_us)
+        return self.origin
+
+    def disarm(self) -> None:
+        self.origin = None
+        self._collector = OriginCollector()
+
+    def estimate(self) -> PositionEstimate | None:
+        return self.kf.estimate() if self.armed else None
+
+    def healthy(self, now_us: int) -> bool:
+        return self.armed and self.kf.healthy(now_us)
+
+    def state12(self) -> np.ndarray:
+        """[roll pitch yaw p q r u v w x y z]; zeros until the first IMU sample."""
+        out = np.zeros(12)
+        if self._imu is None:
+            return out
+        out[0:3] = self._imu.euler_rad
+        out[3:6] = self._filtered_rates
+        if self.armed:
+            est = self.kf.estimate()
+            out[6:9] = body_velocity_frd(self._imu.euler_rad, est.vel_ned_m_s)
+            out[9:12] = est.pos_ned_m
+        return out
