@@ -122,6 +122,14 @@ class ControlWeights:
 
 
 @dataclass(frozen=True)
+class MocapMarkers:
+    """Motion-capture markers on the airframe (AE353): body positions and noise."""
+
+    markers_frd_m: tuple[tuple[float, float, float], ...]
+    sigma_m: float
+
+
+@dataclass(frozen=True)
 class VehicleParams:
     """Everything the plant and the controller need to know about one airframe."""
 
@@ -139,6 +147,7 @@ class VehicleParams:
     motors: Motors | None = None
     wrench: WrenchLimits | None = None
     payload_kg: float = 0.0
+    mocap: MocapMarkers | None = None
 
     @property
     def actuation(self) -> str:
@@ -225,6 +234,7 @@ def parse_preset(text: str, *, source: str = "<preset>") -> VehicleParams:
         rotors=_read_rotors(r) if "rotors" in doc else None,
         motors=_read_motors(r) if "motors" in doc else None,
         wrench=_read_wrench(r) if "wrench" in doc else None,
+        mocap=_read_mocap(r) if "mocap" in doc else None,
     )
     if (params.wrench is None) == (params.rotors is None):
         raise PresetError("a preset needs exactly one of [rotors] or [wrench]", source=source,
@@ -266,6 +276,25 @@ def _read_motors(r: _Reader) -> Motors:
 def _read_wrench(r: _Reader) -> WrenchLimits:
     return WrenchLimits(fz_max_n=r.pos("wrench.fz_max_n"), tau_max_nm=r.pos("wrench.tau_max_nm"),
                         time_constant_s=r.nonneg("wrench.time_constant_s", default=0.0))
+
+
+def _read_mocap(r: _Reader) -> MocapMarkers:
+    rows = r._get("mocap.markers_frd_m")
+    if not isinstance(rows, list) or not rows:
+        raise PresetError("must be a list of [x, y, z] marker positions", source=r.source,
+                          key="mocap.markers_frd_m")
+    markers = tuple(_marker(r, rows, i) for i in range(len(rows)))
+    return MocapMarkers(markers_frd_m=markers, sigma_m=r.pos("mocap.sigma_m"))
+
+
+def _marker(r: _Reader, rows: list, i: int) -> tuple[float, float, float]:
+    row = rows[i]
+    key = f"mocap.markers_frd_m[{i}]"
+    if not isinstance(row, list) or len(row) != 3 or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in row):
+        raise PresetError("must be three finite numbers [x, y, z]", source=r.source, key=key)
+    return (float(row[0]), float(row[1]), float(row[2]))
 
 
 def _check_allocation(params: VehicleParams, source: str) -> None:

@@ -101,3 +101,12 @@ def test_allocation_is_full_rank_for_every_preset():
         p = load_preset(name)
         if p.rotors is not None:
             assert np.linalg.matrix_rank(allocation_matrix(p)) == 4
+
+
+def test_ae353_preset_carries_the_mocap_markers_the_sensor_and_observer_use():
+    from firmware_sim.sensors.mocap import AE353_MARKERS_FRD_M as SENSOR
+    from groundstation.estimation.mocap_observer import AE353_MARKERS_FRD_M as OBSERVER
+    mocap = load_preset("ae353").mocap
+    assert mocap.markers_frd_m == SENSOR == OBSERVER
+    assert mocap.sigma_m == 0.01
+    assert load_preset("kth").mocap is None
