@@ -1,0 +1,80 @@
+"""The drone's reading of ACK payloads: decode or reject (counted by cause), never raise.
+
+Any bytes can arrive in an ACK payload (a ground MCU on the wrong format, a corrupted frame
+whose CRC happened to pass, a stranger on the same channel and address), so every payload either
+becomes a :class:`~protocol.pwm.PwmCommand` or is counted under one cause and treated as no
+command at all.
+"""
+
+from __future__ import annotations
+
+from protocol.errors import (
+    ChecksumError,
+    ConfigError,
+    DecodeError,
+    FieldRangeError,
+    TruncatedError,
+    UnknownTypeError,
+)
+from protocol.pwm import KEY_BINARY, PwmCommand, PwmVerifier, ReplayError, decode_pwm
+
+#: Reject causes, in the order they are checked (subclasses before their bases).
+REJECT_CAUSES = ("unauthenticated", "replay", "tag", "length", "key", "range", "malformed")
+_CAUSE_OF = ((ReplayError, "replay"), (ChecksumError, "tag"), (TruncatedError, "length"),
+             (UnknownTypeError, "key"), (FieldRangeError, "range"), (DecodeError, "malformed"))
+
+
+class AckPayloadDecoder:
+    """Decodes the PWM payloads of one link configuration.
+
+    Parameters
+    ----------
+    fmt : str
+        ``"binary"`` or ``"ascii"``, the link's format.
+    auth_key : bytes, optional
+        A 32-byte key: only authenticated payloads ('p', PROTOCOL.md §3) are accepted, with a
+        good tag and a counter above the last accepted one.  Needs the binary format.
+
+    Attributes
+    ----------
+    valid : int
+        Payloads accepted.
+    rejected : dict of str to int
+        Payloads refused, by cause (:data:`REJECT_CAUSES`).
+    """
+
+    def __init__(self, fmt: str = "binary", auth_key: bytes | None = None):
+        if auth_key is not None and fmt != "binary":
+            raise ConfigError("authenticated PWM payloads need the binary format",
+                              source="drone", key="auth_key")
+        self.fmt = fmt
+        self._verifier = PwmVerifier(auth_key) if auth_key is not None else None
+        self.valid = 0
+        self.rejected = dict.fromkeys(REJECT_CAUSES, 0)
+
+    @property
+    def authenticated(self) -> bool:
+        return self._verifier is not None
+
+    def decode(self, payload: bytes) -> PwmCommand | None:
+        """The command in ``payload``, or None (counted) when it must be ignored."""
+        try:
+            if self._verifier is not None:
+                if payload[:1] == KEY_BINARY:
+                    self.rejected["unauthenticated"] += 1
+                    return None
+                cmd = self._verifier.verify(payload)
+            else:
+                cmd = decode_pwm(payload, self.fmt)
+        except DecodeError as exc:
+            self.rejected[_cause(exc)] += 1
+            return None
+        self.valid += 1
+        return cmd
+
+
+def _cause(exc: DecodeError) -> str:
+    for kind, cause in _CAUSE_OF:
+        if isinstance(exc, kind):
+            return cause
+    return "malformed"
