@@ -1,0 +1,124 @@
+"""The assembled Arduino vehicle: plant, drone MCU, the air, ground MCU and the USB serial line.
+
+The single place where this vehicle is put together.  The laptop's side is :attr:`host`, a
+:class:`protocol.transport.ByteTransport` that carries exactly the bytes a real USB serial port
+to the ground Arduino would (PROTOCOL.md §4); the ground station needs nothing else.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from firmware_sim.mcu.drone import DroneConfig, DroneMcu
+from firmware_sim.mcu.ground import GroundConfig, GroundMcu
+from firmware_sim.mcu.state_source import TruthStateSource
+from firmware_sim.plant import Plant
+from firmware_sim.radio import Air, Nrf24Chip, RadioConfig
+from firmware_sim.scheduler import Scheduler, s_to_us
+from firmware_sim.serial_line import SerialLine
+from protocol.errors import ConfigError
+from protocol.preset import VehicleParams
+
+#: ``SeedSequence(seed).spawn(N_STREAMS)`` children, by role (append new roles at the end so
+#: existing streams keep their numbers)
+STREAM_AIR, STREAM_SERIAL, STREAM_SENSORS = 0, 1, 2
+N_STREAMS = 4
+
+
+class ArduinoVehicle:
+    """The KTH-style drone and its ground Arduino, on one scheduler.
+
+    Parameters
+    ----------
+    scheduler : Scheduler
+    params : VehicleParams
+        The airframe preset (its ``rates.mcu_hz`` sets the drone loop).
+    fmt : str
+        State/PWM format on the radio, ``"binary"`` or ``"ascii"``.
+    data_rate : str
+        Air data rate, ``"250k"``, ``"1M"`` or ``"2M"``.
+    loss : str
+        The air's loss model (``--loss`` syntax, :func:`firmware_sim.radio.parse_loss`).
+    seed : int
+        Run seed; every random component gets its own ``SeedSequence`` child.
+    failsafe_timeout_s : float
+        No valid PWM for this long → motors off, FAILSAFE.
+    baud : int
+        Serial line rate.
+    serial_byte_error_rate : float
+        Probability that a serial byte is garbled.
+    state12 : array_like (12,), optional
+        Initial state; at rest at the origin by default.
+    airborne : bool
+        Start in the air, rotors at hover speed and the drone armed (scenarios that begin in
+        flight); otherwise on the ground, disarmed.
+    auth_key : bytes, optional
+        32-byte key: the drone accepts only authenticated PWM payloads.
+    mcu_hz : float, optional
+        Override the preset's drone loop rate (loop-rate experiments).
+    drone_compute_us, ground_packet_cost_us, ground_frame_cost_us : int, optional
+        Override the MCUs' fixed processing costs (see :class:`DroneConfig`, :class:`GroundConfig`).
+    """
+
+    def __init__(self, scheduler: Scheduler, params: VehicleParams, *, fmt: str = "binary",
+                 data_rate: str = "1M", loss: str = "none", seed: int = 0,
+                 failsafe_timeout_s: float = 0.5, baud: int = 115_200,
+                 serial_byte_error_rate: float = 0.0, state12=None, airborne: bool = False,
+                 auth_key: bytes | None = None, mcu_hz: float | None = None,
+                 drone_compute_us: int | None = None, ground_packet_cost_us: int | None = None,
+                 ground_frame_cost_us: int | None = None):
+        if not failsafe_timeout_s > 0:
+            raise ConfigError(f"failsafe timeout must be positive, got {failsafe_timeout_s!r} s",
+                              source="vehicle", key="failsafe_timeout_s")
+        self.scheduler = scheduler
+        self.params = params
+        self.fmt = fmt
+        self.seed = seed
+        streams = np.random.SeedSequence(seed).spawn(N_STREAMS)
+        self.plant = Plant(params, state12=state12, hovering=airborne, on_ground=not airborne)
+        scheduler.add_world(self.plant)
+        self.air = Air(np.random.default_rng(streams[STREAM_AIR]), loss)
+        radio = RadioConfig.for_rate(data_rate)
+        self.drone_radio = Nrf24Chip(scheduler, self.air, radio, name="drone")
+        self.ground_radio = Nrf24Chip(scheduler, self.air, radio, name="ground")
+        self.line = SerialLine(scheduler, baud, byte_error_rate=serial_byte_error_rate,
+                               rng=np.random.default_rng(streams[STREAM_SERIAL]))
+        loop_hz = mcu_hz if mcu_hz is not None else params.rates.mcu_hz
+        if not loop_hz > 0:
+            raise ConfigError(f"MCU rate must be positive, got {loop_hz!r}", source="vehicle",
+                              key="mcu_hz")
+        self.state_source = TruthStateSource(scheduler, self.plant, rate_hz=loop_hz)
+        drone_cfg = DroneConfig(
+            period_us=round(1e6 / loop_hz), fmt=fmt,
+            failsafe_timeout_us=s_to_us(failsafe_timeout_s), armed=airborne,
+            vbat_v=params.battery_v, auth_key=auth_key,
+            **({} if drone_compute_us is None else {"compute_us": drone_compute_us}))
+        ground_costs = {k: v for k, v in (("packet_cost_us", ground_packet_cost_us),
+                                          ("frame_cost_us", ground_frame_cost_us))
+                        if v is not None}
+        # the ground MCU boots first: listening before the drone's first packet
+        self.ground = GroundMcu(scheduler, self.ground_radio, self.line.mcu,
+                                GroundConfig(fmt=fmt, **ground_costs))
+        self.drone = DroneMcu(scheduler, self.drone_radio, self.state_source,
+                              self.plant.apply_pwm, drone_cfg,
+                              self.plant.actuation.motors_off_pwm().tolist())
+
+    @property
+    def host(self):
+        """The laptop's end of the USB serial line (a ByteTransport with an ``arrival`` signal)."""
+        return self.line.host
+
+    def stats(self) -> dict:
+        """Link and firmware counters for the run's JSON (times in simulated seconds)."""
+        d, g = self.drone_radio.stats, self.ground_radio.stats
+        return {
+            "radio": {
+                "sent": d.sent, "acked": d.acked, "lost": d.lost, "retransmits": d.retransmits,
+                "crc_errors": g.crc_errors + d.crc_errors, "duplicates": g.duplicates,
+                "rx_fifo_overflows": g.rx_fifo_overflows, "received": g.received,
+                "ack_payloads_sent": g.ack_payloads_sent,
+            },
+            "serial": self.line.stats(),
+            "ground_mcu": self.ground.stats(),
+            "drone": self.drone.stats(),
+        }
