@@ -1,0 +1,135 @@
+"""Real byte streams as :class:`~protocol.transport.ByteTransport`: pyserial's ``serial_for_url``.
+
+One opener covers every way a ground MCU can be reached: a real port (``/dev/ttyUSB0``), the
+serial end of a pty that ``quadsim --pty`` prints, ``socket://HOST:PORT`` (``quadsim --tcp``, or
+ser2net) and ``loop://`` (pyserial's loopback, handy to see one's own frames).  The port is opened
+non-blocking: :meth:`SerialTransport.read_available` returns what has arrived and never waits,
+and a write that the peer does not drain gives up after ``write_timeout_s`` instead of hanging
+the control loop.
+"""
+
+from __future__ import annotations
+
+import os
+
+import serial
+
+from protocol.errors import ConfigError, QuadstackError
+
+#: How long one write may wait for a full output buffer before its bytes are dropped, s.
+#: Two control periods: long enough for a busy kernel, short enough not to stall the loop.
+DEFAULT_WRITE_TIMEOUT_S = 0.02
+
+#: Bytes asked for per read; anything larger than what arrives between two polls will do.
+READ_CHUNK = 4096
+
+
+class TransportClosedError(QuadstackError, OSError):
+    """The peer went away (pty master closed, socket disconnected, USB unplugged)."""
+
+
+class SerialTransport:
+    """A pyserial port as a :class:`~protocol.transport.ByteTransport`.
+
+    Parameters
+    ----------
+    port : serial.SerialBase
+        An open port, configured with ``timeout=0`` (non-blocking reads).
+    url : str
+        What it was opened from, for messages.
+
+    Attributes
+    ----------
+    short_writes : int
+        Writes whose bytes (or part of them) the port did not take in time.
+    """
+
+    def __init__(self, port: serial.SerialBase, url: str):
+        self._port = port
+        self.url = url
+        self.short_writes = 0
+
+    def write(self, data: bytes) -> int:
+        """Queue ``data`` for the peer; returns how many bytes the port took."""
+        try:
+            written = self._port.write(data)
+        except serial.SerialTimeoutException:
+            # the peer is not reading: drop this frame; the receiver resynchronises at the
+            # next 0x00, so a partial frame costs exactly that frame
+            self.short_writes += 1
+            return 0
+        except (serial.SerialException, OSError) as exc:
+            raise TransportClosedError(f"{self.url}: write failed ({_reason(exc)})") from None
+        written = len(data) if written is None else int(written)
+        if written < len(data):
+            self.short_writes += 1
+        return written
+
+    def read_available(self) -> bytes:
+        """Every byte that has arrived, possibly none; never blocks."""
+        try:
+            return self._port.read(READ_CHUNK)
+        except (serial.SerialException, OSError) as exc:
+            raise TransportClosedError(f"{self.url}: peer closed the port "
+                                       f"({_reason(exc)})") from None
+
+    def close(self) -> None:
+        try:
+            self._port.close()
+        except (serial.SerialException, OSError):
+            pass  # closing a port whose peer is gone: nothing left to release
+
+    def __enter__(self) -> SerialTransport:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+
+def open_serial(url: str, baud: int = 115200, *,
+                write_timeout_s: float = DEFAULT_WRITE_TIMEOUT_S) -> SerialTransport:
+    """Open a port, pty, ``socket://HOST:PORT`` or ``loop://`` as a non-blocking transport.
+
+    Parameters
+    ----------
+    url : str
+        A device path or a pyserial URL.
+    baud : int
+        Line rate, bit/s (115200 by default; 1 000 000 is also valid for the ground MCU).
+    write_timeout_s : float
+        See :data:`DEFAULT_WRITE_TIMEOUT_S`.
+
+    Raises
+    ------
+    ConfigError
+        One line saying why the port cannot be opened, e.g.
+        ``cannot open /dev/ttyUSB9: No such file or directory``.
+    """
+    try:
+        port = serial.serial_for_url(url, baudrate=int(baud), timeout=0,
+                                     write_timeout=write_timeout_s)
+    except (serial.SerialException, OSError, ValueError) as exc:
+        raise ConfigError(f"cannot open {url}: {_reason(exc)}") from None
+    return SerialTransport(port, url)
+
+
+def _reason(exc: BaseException) -> str:
+    """The short human reason behind a pyserial error (it wraps the OSError that says it)."""
+    seen: BaseException | None = exc
+    while seen is not None:
+        errno = getattr(seen, "errno", None)
+        if isinstance(seen, OSError) and isinstance(errno, int) and errno > 0:
+            return os.strerror(errno)
+        if isinstance(seen, OSError) and getattr(seen, "strerror", None) \
+                and not isinstance(seen, serial.SerialException):
+            return str(seen.strerror)  # socket.gaierror: "Name or service not known"
+        args = getattr(seen, "args", ())
+        if len(args) == 2 and isinstance(args[0], int) and isinstance(args[1], str):
+            return args[1]  # termios.error (25, 'Inappropriate ioctl for device'): not a tty
+        seen = seen.__cause__ or seen.__context__
+    text = str(exc)
+    if exc.__context__ is not None and not isinstance(exc.__context__, OSError):
+        return "bad address (a device path, socket://HOST:PORT or loop://)"
+    if ": " in text and text.lower().startswith("could not"):
+        text = text.split(": ", 1)[1]
+    return text.strip() or type(exc).__name__
