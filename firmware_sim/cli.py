@@ -1,0 +1,232 @@
+"""``quadsim``: run a simulated vehicle alone, its serial side on a pty, a TCP port or a serial URL.
+
+    quadsim --vehicle arduino [--preset kth] [--pty | --serial URL | --tcp PORT] [--loss MODEL]
+            [--format binary|ascii] [--data-rate 250k|1M|2M] [--seed N] [--failsafe-timeout S]
+            [--baud N] [--serial-error-rate P] [--pwm-key FILE] [--realtime|--lockstep]
+            [--duration S]
+
+Real time (the default): the first line on stdout is what the peer opens (the pty path, or the
+``socket://`` URL), flushed; the vehicle starts on the ground, disarmed, and runs until
+``--duration``, SIGINT/SIGTERM/SIGHUP or the peer closing, then prints a one-line summary on
+stderr and exits 0.  ``--lockstep`` runs the vehicle alone, as fast as the CPU allows, for
+``--duration`` and prints its statistics as JSON on stdout.  Bad arguments: one line on stderr,
+exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+
+from protocol.errors import ConfigError, QuadstackError
+
+EXIT_USAGE = 2
+VEHICLES = ("arduino", "pixhawk")
+
+
+class UsageError(QuadstackError):
+    """A command line that cannot be acted on."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # noqa: D401 - argparse hook
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
+    return value
+
+
+def _baud(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 300 <= value <= 4_000_000:
+        raise argparse.ArgumentTypeError(f"must be 300..4000000, got {text!r}")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be 0..65535, got {text!r}")
+    return value
+
+
+def build_parser() -> _Parser:
+    p = _Parser(prog="quadsim", description="Run a simulated vehicle alone, its serial side "
+                "exposed to a ground station in another process.")
+    p.add_argument("--vehicle", choices=VEHICLES, default="arduino")
+    p.add_argument("--preset", default="kth", help="vehicle preset name or TOML file")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--pty", action="store_true", help="expose a pty (the default)")
+    where.add_argument("--serial", metavar="URL", help="connect to a pyserial URL or port")
+    where.add_argument("--tcp", metavar="PORT", type=_port,
+                       help="listen on 127.0.0.1:PORT for one client (socket://); 0 = any")
+    p.add_argument("--loss", default="none", metavar="MODEL",
+                   help="air loss model: none | iid:p=P | ber:B | ge:p_good=..,p_bad=..,"
+                        "good_ms=..,bad_ms=..")
+    p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary")
+    p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--failsafe-timeout", type=_positive_float, default=0.5, metavar="S")
+    p.add_argument("--baud", type=_baud, default=115_200)
+    p.add_argument("--serial-error-rate", type=_probability, default=0.0, metavar="P",
+                   help="probability that a serial byte is garbled")
+    p.add_argument("--pwm-key", type=Path, metavar="FILE",
+                   help="32-byte PWM authentication key: 64 hex characters")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--realtime", action="store_true", help="paced to the wall clock "
+                      "(the default)")
+    mode.add_argument("--lockstep", action="store_true", help="alone, unpaced, for --duration; "
+                      "statistics as JSON on stdout")
+    p.add_argument("--duration", type=_positive_float, metavar="S")
+    return p
+
+
+def read_key_file(path: Path) -> bytes:
+    """A 32-byte key from a file of 64 hex characters."""
+    try:
+        text = path.read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read the key: {exc}", source=str(path)) from None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != 32:
+        raise ConfigError("a PWM key file holds 64 hex characters (32 bytes)", source=str(path))
+    return key
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.vehicle == "pixhawk":
+        raise UsageError("quadsim: the pixhawk vehicle is not available yet (MAVLink comes in a "
+                         "later issue); use --vehicle arduino")
+    if args.lockstep:
+        if args.duration is None:
+            raise UsageError("quadsim: --lockstep needs --duration")
+        if args.pty or args.serial or args.tcp is not None:
+            raise UsageError("quadsim: --lockstep runs the vehicle alone; it cannot bridge a "
+                             "real-time peer (drop --pty/--serial/--tcp)")
+    if args.pwm_key is not None and args.fmt != "binary":
+        raise UsageError("quadsim: --pwm-key needs --format binary")
+
+
+def _build(args: argparse.Namespace):
+    from firmware_sim.radio import parse_loss
+    from firmware_sim.scheduler import Scheduler
+    from firmware_sim.vehicle import ArduinoVehicle
+    from protocol.preset import load_preset
+
+    parse_loss(args.loss)                  # fail on a bad model before anything starts
+    params = load_preset(args.preset)
+    key = read_key_file(args.pwm_key) if args.pwm_key is not None else None
+    scheduler = Scheduler()
+    vehicle = ArduinoVehicle(scheduler, params, fmt=args.fmt, data_rate=args.data_rate,
+                             loss=args.loss, seed=args.seed,
+                             failsafe_timeout_s=args.failsafe_timeout, baud=args.baud,
+                             serial_byte_error_rate=args.serial_error_rate, auth_key=key)
+    return scheduler, vehicle
+
+
+def _open_bridge(args: argparse.Namespace):
+    from firmware_sim import realtime
+
+    if args.serial:
+        try:
+            return realtime.SerialUrlBridge(args.serial, args.baud)
+        except Exception as exc:           # pyserial raises SerialException/ValueError/OSError
+            raise ConfigError(f"cannot open {args.serial}: {exc}", source="--serial") from None
+    if args.tcp is not None:
+        try:
+            return realtime.TcpBridge(args.tcp)
+        except OSError as exc:
+            raise ConfigError(f"cannot listen on 127.0.0.1:{args.tcp}: {exc.strerror or exc}",
+                              source="--tcp") from None
+    return realtime.PtyBridge()
+
+
+def summary_line(stats: dict, report) -> str:
+    """The one-line summary printed on stderr at the end of a real-time run."""
+    r, s, g, d = stats["radio"], stats["serial"], stats["ground_mcu"], stats["drone"]
+    return (f"quadsim: stopped ({report.reason}) after {report.sim_s:.1f} s: radio sent "
+            f"{r['sent']} acked {r['acked']} lost {r['lost']} crc_errors {r['crc_errors']}; "
+            f"serial {s['bytes']} B ({s['corrupted']} corrupted), peer in "
+            f"{report.bridge.bytes_in} B out {report.bridge.bytes_out} B dropped "
+            f"{report.bridge.bytes_dropped} B; resyncs {g['resyncs']}; armed {d['armed']}, "
+            f"failsafe_events {d['failsafe_events']}, pwm_valid {d['pwm_valid']}; "
+            f"max late {report.late_us_max} us ({report.late_events} late events)")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from firmware_sim import realtime
+
+    scheduler, vehicle = _build(args)
+    if args.lockstep:
+        scheduler.run_until(round(args.duration * 1e6))
+        json.dump(vehicle.stats(), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    realtime.warm_up(vehicle.params)
+    bridge = _open_bridge(args)
+    try:
+        realtime.attach_bridge(scheduler, vehicle.host, bridge)
+        print(bridge.endpoint, flush=True)
+        report = realtime.run_realtime(scheduler, bridge, args.duration)
+    finally:
+        bridge.close()
+    print(summary_line(vehicle.stats(), report), file=sys.stderr, flush=True)
+    return 0
+
+
+def _interrupt(signum, _frame):
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    # until the run loop installs its own handlers, SIGTERM/SIGHUP end startup quietly
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, _interrupt)
+    try:
+        args = build_parser().parse_args(argv)
+        _check(args)
+        return _run(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_USAGE
+    except QuadstackError as exc:
+        print(f"quadsim: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:
+        return 0
+    except KeyboardInterrupt:              # a signal before the run loop took over
+        print("quadsim: stopped before the run started", file=sys.stderr)
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
