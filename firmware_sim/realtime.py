@@ -179,6 +179,7 @@ class SerialUrlBridge(Bridge):
         import serial  # only this mode needs pyserial
 
         self._error = serial.SerialException
+        self._timeout = serial.SerialTimeoutException
         self._port = serial.serial_for_url(url, baudrate=baud, timeout=0, write_timeout=0)
         self.endpoint = url
 
@@ -192,9 +193,9 @@ class SerialUrlBridge(Bridge):
     def _write(self, data: bytes) -> int:
         try:
             return self._port.write(data) or 0
-        except (self._error, OSError) as exc:
-            if "timeout" in str(exc).lower():
-                return 0
+        except self._timeout:
+            return 0                     # the peer is not reading (non-blocking write)
+        except (self._error, OSError):
             self.closed = True
             return 0
 
