@@ -89,7 +89,9 @@ class FlightSession:
             self.end_reason = reason
 
     def health(self, now_us: int | None = None) -> LinkHealth:
-        return self.link.health(self.now_us if now_us is None else now_us)
+        if now_us is None:
+            now_us = self.now_us if self.now_us is not None else 0
+        return self.link.health(now_us)
 
     @property
     def done(self) -> bool:

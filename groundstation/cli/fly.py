@@ -87,8 +87,9 @@ def _delegate(module_name: str, function: str, args: argparse.Namespace, missing
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
-        if exc.name is not None and not module_name.startswith(exc.name):
-            raise
+        missing_name = exc.name or ""
+        if missing_name != module_name and not module_name.startswith(missing_name + "."):
+            raise  # something the module itself imports is broken: a bug, not "not built"
         raise ConfigError(missing) from None
     return int(getattr(module, function)(args) or 0)
 

@@ -24,6 +24,7 @@ from protocol.serial_frame import (
     FRAME_PWM,
     FRAME_STATE,
     FRAME_TELEMETRY,
+    MAX_ENCODED_LEN,
     Frame,
     SerialFramer,
 )
@@ -42,8 +43,9 @@ from .health import LinkHealth, LinkHealthEstimator
 #: (l_packet, q_packet, now_us) -> PWM ACK payload to send, or None to send nothing.
 StateHandler = Callable[[bytes, bytes, int], bytes | None]
 
-#: Drops the link adds to the framer's causes: frames with a good CRC that still cannot be used.
-LINK_DROP_CAUSES = ("bad_state", "bad_message", "unexpected")
+#: Drops the link adds to the framer's causes: frames with a good CRC that still cannot be used,
+#: and ``startup``: the tail of a frame already under way when the laptop started listening.
+LINK_DROP_CAUSES = ("bad_state", "bad_message", "unexpected", "startup")
 
 LOST_AFTER_US = 250_000
 HEARTBEAT_PERIOD_US = 1_000_000
@@ -74,8 +76,11 @@ class SerialLink:
     peer_seen : bool
         A ground MCU has answered: an 'S' frame, or an 'H' frame with role ground_mcu (our own
         heartbeat echoed by ``loop://`` does not count).
-    errors : list of (int, ErrorReport)
-        Via :attr:`health_estimator`; the ground MCU's 'E' reports with arrival times.
+    health_estimator : LinkHealthEstimator
+        Everything observed (its ``errors`` holds the ground MCU's 'E' reports with arrival
+        times); :meth:`health` gives a snapshot.
+    drops : dict of str to int
+        Frames with a good CRC that could not be used, by cause (:data:`LINK_DROP_CAUSES`).
     """
 
     def __init__(self, transport: ByteTransport, on_state: StateHandler, *,
@@ -101,19 +106,23 @@ class SerialLink:
         self.heartbeats_sent = 0
         self.bytes_in = self.bytes_out = 0
         self.lost = False
+        self._synced = False
+        self._head = bytearray()
 
     # ------------------------------------------------------------------ public
 
     @property
     def peer_seen(self) -> bool:
         est = self.health_estimator
-        return est.states_received > 0 or est.duplicates > 0 or est.heartbeat is not None
+        return est.states_received > 0 or est.heartbeat is not None
 
     def poll(self, now_us: int) -> None:
         """Do everything that is due at ``now_us``: read, answer, heartbeat, LINK LOST."""
         data = self.transport.read_available()
         if data:
             self.bytes_in += len(data)
+            if not self._synced:
+                data = self._sync(data, now_us)
             self.framer.feed(data)
             while (frame := self.framer.next_frame()) is not None:
                 self._dispatch(frame, now_us)
@@ -125,6 +134,29 @@ class SerialLink:
         return self.health_estimator.snapshot(now_us, self.framer.stats, self.drops)
 
     # ------------------------------------------------------------------ frames
+
+    def _sync(self, data: bytes, now_us: int) -> bytes:
+        """Up to the first delimiter: a whole frame, or the tail of one we joined halfway.
+
+        Opening a port on a running ground MCU usually lands inside a frame; that tail is
+        counted as ``startup``, not as a CRC error of the link.
+        """
+        idx = data.find(b"\x00")
+        if idx < 0:
+            self._head += data
+            del self._head[:-MAX_ENCODED_LEN]
+            return b""
+        head, rest = bytes(self._head) + data[:idx + 1], data[idx + 1:]
+        self._synced = True
+        self._head.clear()
+        probe = SerialFramer()
+        probe.feed(head)
+        frame = probe.next_frame()
+        if frame is not None:
+            self._dispatch(frame, now_us)
+        elif head != b"\x00":
+            self.drops["startup"] += 1
+        return rest
 
     def _dispatch(self, frame: Frame, now_us: int) -> None:
         try:

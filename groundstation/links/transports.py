@@ -110,6 +110,10 @@ def open_serial(url: str, baud: int = 115200, *,
                                      write_timeout=write_timeout_s)
     except (serial.SerialException, OSError, ValueError) as exc:
         raise ConfigError(f"cannot open {url}: {_reason(exc)}") from None
+    try:
+        port.reset_input_buffer()  # states queued before we came are stale: not worth answering
+    except (serial.SerialException, OSError):
+        pass
     return SerialTransport(port, url)
 
 

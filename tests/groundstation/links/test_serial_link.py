@@ -168,3 +168,17 @@ def test_a_state_in_the_other_format_is_a_bad_state_drop(fmt, other):
     rx.write(state_frame(state_sample(seq=1), other))
     link.poll(0)
     assert link.health(0).drops["bad_state"] == 1 and answer.calls == []
+
+
+@pytest.mark.parametrize("cut", [0, 1, 5, 20])
+def test_joining_a_running_stream_halfway_is_a_startup_drop_not_a_crc_error(cut):
+    link, rx, tx, answer = make_link()
+    wire = b"".join(state_frame(state_sample(seq=k, t_ms=10 * k)) for k in range(3))
+    rx.write(wire[cut:cut + 7])   # the first read ends before any delimiter
+    link.poll(0)
+    rx.write(wire[cut + 7:])
+    link.poll(1_000)
+    h = link.health(1_000)
+    assert [seq for _, seq in answer.calls] == ([0, 1, 2] if cut == 0 else [1, 2])
+    assert h.crc_errors == 0 and h.serial_resyncs == 0
+    assert h.drops["startup"] == (0 if cut == 0 else 1)
