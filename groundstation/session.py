@@ -183,7 +183,7 @@ def link_stats(h: LinkHealth, link: SerialLink) -> dict:
         "format": link.fmt, "states_received": h.states_received,
         "states_missed": h.states_missed, "duplicates": h.duplicates,
         "loss_pct": h.loss_pct, "state_rate_hz": h.state_rate_hz, "rtt_ms": h.rtt_ms,
-        "ack_age_ms": h.ack_age_ms, "turnaround_ms": h.turnaround_ms,
+        "ack_age_ms": h.ack_age_ms,
         "link_lost_events": h.lost_events, "recoveries": h.recoveries,
         "serial_resyncs": h.serial_resyncs, "mcu_resyncs": h.mcu_resyncs,
         "drops": dict(h.drops), "peer_format": h.peer_format,

@@ -10,7 +10,8 @@ observations only.
 Definitions
 -----------
 state rate
-    'S' frames that arrived in the last ``window_s`` (1 s), per second of that window.
+    'S' frames that arrived in the last ``window_s`` (1 s), per second of that window (in the
+    first second of a link: frames after the first, per second since the first).
 loss %
     Binary: from seq gaps over the same window, ``missed / (missed + received)``; a cycle whose
     seq never arrives counts once, a repeated seq counts as a duplicate, not as loss.  Gaps
@@ -26,8 +27,6 @@ round trip (``rtt_ms``)
     (armed set, or armed cleared).  It includes the wait for the drone's next packet to carry the
     ACK payload.  Measured at every such command (binary only; an attempt the drone has not
     confirmed within 2 s is abandoned); the last value is reported.
-laptop turnaround (``turnaround_ms``)
-    ``w - a``: from the arrival of a state to the write of its answer, mean over the window.
 ACK-payload age (``ack_age_ms``)
     When state ``m`` arrives, the newest 'P' the laptop has written answers some state ``n``;
     it is what the ground MCU offers the drone on the ACKs of cycle ``m`` (at best: a 'P'
@@ -93,7 +92,6 @@ class LinkHealth:
     loss_pct: float | None
     rate_deficit_pct: float | None
     rtt_ms: float | None
-    turnaround_ms: float | None
     ack_age_ms: float | None
     sent: int
     acked: int | None
@@ -137,7 +135,7 @@ class LinkHealthEstimator:
     fmt : str
         ``"binary"`` or ``"ascii"`` (what the state packets can tell, see the module docstring).
     window_s : float
-        Window of the rate, loss and turnaround figures.
+        Window of the rate and loss figures.
     failsafe_timeout_s : float
         The drone's failsafe timeout (PROTOCOL.md §3: 0.5 s by default).
     expected_rate_hz : float, optional
@@ -151,8 +149,8 @@ class LinkHealthEstimator:
         self.failsafe_timeout_us = int(failsafe_timeout_s * 1e6)
         self.expected_rate_hz = expected_rate_hz
         self._window: deque[tuple[int, int, int]] = deque()  # (arrival, received, missed)
-        self._turnaround: deque[tuple[int, int]] = deque()   # (write time, w - a)
         self._last: _State | None = None
+        self._first_us: int | None = None
         self._answered: _State | None = None                  # the state the newest P answers
         self._period_ms: float | None = None
         self.states_received = self.states_missed = self.duplicates = 0
@@ -181,6 +179,8 @@ class LinkHealthEstimator:
                  armed: bool | None = None, failsafe: bool | None = None) -> None:
         """A good 'S' frame arrived at ``now_us`` (seq, t_ms and flags: binary only)."""
         state = _State(now_us, seq, t_ms)
+        if self._first_us is None:
+            self._first_us = now_us
         received, missed = 1, 0
         if seq is not None and self._last is not None and self._last.seq is not None:
             cycles = self._cycles_between(self._last, state)
@@ -205,7 +205,6 @@ class LinkHealthEstimator:
         self.last_write_us = now_us
         self._recent_writes.append(now_us)
         if self._last is not None:
-            self._turnaround.append((now_us, now_us - self._last.arrival_us))
             self._answered = self._last
         if command in ("arm", "disarm", "kill") and self._rtt_pending is None \
                 and self.armed is not None and self.armed != (command == "arm"):
@@ -250,15 +249,16 @@ class LinkHealthEstimator:
         received = sum(r for _, r, _ in self._window)
         missed = sum(m for _, _, m in self._window)
         rate_hz = received / (self.window_us / 1e6)
+        if self._first_us is not None and now_us - self._first_us < self.window_us:
+            # younger than the window: the rate over the time there has been a link
+            span_us = (self._window[-1][0] - self._first_us) if self._window else 0
+            rate_hz = (received - 1) / (span_us / 1e6) if received > 1 and span_us > 0 else 0.0
         loss = None
         if self.fmt == "binary" and received + missed > 0:
             loss = 100.0 * missed / (received + missed)
         deficit = None
         if self.expected_rate_hz and self._last is not None:
             deficit = max(0.0, 100.0 * (1.0 - rate_hz / self.expected_rate_hz))
-        turnaround = None
-        if self._turnaround:
-            turnaround = sum(d for _, d in self._turnaround) / len(self._turnaround) / 1e3
         acked = lost = mcu_resyncs = None
         if self.telemetry is not None:
             t = self.telemetry
@@ -276,7 +276,7 @@ class LinkHealthEstimator:
             recoveries=self.recoveries, states_received=self.states_received,
             states_missed=self.states_missed, duplicates=self.duplicates, state_rate_hz=rate_hz,
             loss_pct=loss, rate_deficit_pct=deficit, rtt_ms=self.rtt_ms,
-            turnaround_ms=turnaround, ack_age_ms=self.ack_age_ms, sent=self.sent, acked=acked,
+            ack_age_ms=self.ack_age_ms, sent=self.sent, acked=acked,
             lost=lost, crc_errors=drops.get("crc", 0), serial_resyncs=serial_resyncs,
             mcu_resyncs=mcu_resyncs, drops=MappingProxyType(drops), failsafe=self.failsafe,
             failsafe_events=self.failsafe_events,
@@ -338,5 +338,3 @@ class LinkHealthEstimator:
         horizon = now_us - self.window_us
         while self._window and self._window[0][0] <= horizon:
             self._window.popleft()
-        while self._turnaround and self._turnaround[0][0] <= horizon:
-            self._turnaround.popleft()

@@ -38,14 +38,14 @@ def new_link(answers, fmt="binary", **kw):
 
 def test_state_rate_and_loss_from_seq_gaps():
     link, rx, _ = new_link(ScriptedAnswers())
-    seqs = [k for k in range(100) if k % 10 != 3]  # every 10th cycle missing
+    seqs = [k for k in range(200) if k % 10 != 3]  # every 10th cycle missing
     t = 0
     for k in seqs:
-        rx.write(state_frame(state_sample(seq=k, t_ms=10 * k)))
+        rx.write(state_frame(state_sample(seq=k % 256, t_ms=10 * k)))
         link.poll(k * 10_000)
         t = k * 10_000
     h = link.health(t)
-    assert h.states_received == 90 and h.states_missed == 10
+    assert h.states_received == 180 and h.states_missed == 20
     assert h.state_rate_hz == 90.0                 # 90 frames in the last second
     assert abs(h.loss_pct - 10.0) < 1e-9
     assert h.duplicates == 0
@@ -66,9 +66,9 @@ def test_a_repeated_seq_is_a_duplicate_not_loss_and_long_gaps_use_t_ms():
 def test_ascii_gives_rate_but_no_loss_figure():
     link, rx, _ = new_link(ScriptedAnswers(), fmt="ascii", expected_rate_hz=100.0)
     t = 0
-    for k in range(100):
+    for k in range(200):
         if k % 4:
-            rx.write(state_frame(state_sample(seq=k, t_ms=10 * k), "ascii"))
+            rx.write(state_frame(state_sample(seq=k % 256, t_ms=10 * k), "ascii"))
         link.poll(t)
         t += 10_000
     h = link.health(t - 10_000)
@@ -151,3 +151,10 @@ def test_acked_and_lost_from_the_mcu_counters_ignore_payloads_still_in_flight():
     assert h.sent == 101 and h.acked == 95 and h.lost == 5  # 100 written before the 'T'
     assert h.mcu_resyncs == 4 and h.mcu.ack_payloads_queued == 97
     assert link.health(t).as_dict()["mcu"]["resyncs"] == 4
+
+
+def test_state_rate_in_the_first_second_uses_the_time_since_the_first_state():
+    est = LinkHealthEstimator("binary")
+    for k in range(11):
+        est.on_state(5_000_000 + 20_000 * k, seq=k, t_ms=20 * k)
+    assert est.snapshot(5_200_000, {}).state_rate_hz == 50.0
