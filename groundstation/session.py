@@ -20,6 +20,7 @@ from protocol.transport import ByteTransport
 from .autopilot import Autopilot
 from .control.loop import ControlLoop
 from .control.lqr import LqrDesign, design_lqr
+from .control.predictor import StatePredictor
 from .links.health import LinkHealth
 from .links.serial_link import SerialLink
 from .teleop.modes import Mode
@@ -196,14 +197,16 @@ def link_stats(h: LinkHealth, link: SerialLink) -> dict:
 def build_session(transport: ByteTransport, params: VehicleParams, *, fmt: str = "binary",
                   script: KeyScript | None = None, duration_s: float | None = None,
                   design: LqrDesign | None = None, config: TeleopConfig | None = None,
-                  track=None) -> FlightSession:
+                  track=None, predictor: StatePredictor | None = None) -> FlightSession:
     """Assemble pilot, control loop, autopilot, link and session on one transport.
 
     The one place both the real-time CLI and the lockstep embedded flight build a flight, so
-    they fly with the same parts.  ``design`` defaults to the preset's discrete LQR.
+    they fly with the same parts.  ``design`` defaults to the preset's discrete LQR;
+    ``predictor`` adds latency compensation over the link's known delay.
     """
     pilot = TeleopPilot(config, track=track)
-    loop = ControlLoop(params, design if design is not None else design_lqr(params))
+    loop = ControlLoop(params, design if design is not None else design_lqr(params),
+                       predictor=predictor)
     autopilot = Autopilot(loop, pilot, fmt=fmt)
     link = SerialLink(transport, autopilot.on_state_packets, fmt=fmt,
                       failsafe_timeout_s=pilot.config.failsafe_timeout_s,

@@ -18,8 +18,22 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N")
     p.add_argument("--controller", choices=("lqr", "lqr-i", "lqr-c"), default="lqr",
                    help="discrete LQR (default), with integral action, or continuous design")
-    p.add_argument("--link", choices=("ideal",), default="ideal")
+    p.add_argument("--link", choices=("ideal", "nrf24"), default="ideal",
+                   help="ideal (bytes cross at once) or the full emulated nRF24 + serial link")
     p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary")
+    p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M",
+                   help="nRF24 air data rate")
+    p.add_argument("--loss", default="none", metavar="MODEL",
+                   help="nRF24 loss model: none, iid:p=0.1, ber:1e-4 or "
+                        "ge:p_good=0.01,p_bad=0.95,bad_ms=50,good_ms=450[,ber=1e-5]")
+    p.add_argument("--cut-link-at", type=positive_float, default=None, metavar="S",
+                   help="cut the radio link for good at this time")
+    p.add_argument("--failsafe-timeout", type=positive_float, default=0.5, metavar="S",
+                   help="drone failsafe: motors off after this long without valid PWM")
+    p.add_argument("--serial-garble", type=_probability, default=0.0, metavar="P",
+                   help="probability that a serial byte is replaced by garbage")
+    p.add_argument("--no-latency-comp", dest="latency_comp", action="store_false",
+                   help="do not predict the state over the ACK-payload delay")
     p.add_argument("--axis", dest="step_axis", choices=("x", "y", "z"), default="x",
                    help="axis of the step scenario (z climbs)")
     p.add_argument("--step-m", type=positive_float, default=2.0, metavar="M")
@@ -37,12 +51,30 @@ def run(args: argparse.Namespace) -> int:
     params = load_preset(args.preset)
     options = SimOptions(scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                          controller=args.controller, link=args.link, fmt=args.fmt,
-                         step_axis=args.step_axis, step_m=args.step_m, speed_m_s=args.speed)
+                         step_axis=args.step_axis, step_m=args.step_m, speed_m_s=args.speed,
+                         data_rate=args.data_rate, loss=args.loss,
+                         cut_link_at_s=args.cut_link_at,
+                         failsafe_timeout_s=args.failsafe_timeout,
+                         serial_garble=args.serial_garble, latency_comp=args.latency_comp)
+    if args.link == "ideal" and (args.loss != "none" or args.cut_link_at is not None
+                                 or args.serial_garble):
+        from protocol.errors import ConfigError
+        raise ConfigError("--loss, --cut-link-at and --serial-garble need --link nrf24")
     result = run_scenario(params, options)
     write_json(result, args.json)
     if args.json != "-":
         print(summary_line(result))
     return 0
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text!r}")
+    return value
 
 
 def summary_line(r: dict) -> str:
@@ -52,4 +84,10 @@ def summary_line(r: dict) -> str:
             f"max tilt {r['max_tilt_deg']:.1f} deg, PWM {r['pwm_us_min']}-{r['pwm_us_max']} us")
     if "overshoot_m" in r:
         line += f", overshoot {r['overshoot_m']:.3f} m ({r['overshoot_pct']:.1f} %)"
+    link = r["link"]
+    if link["type"] == "nrf24":
+        line += (f"; link {link['acked']}/{link['sent']} acked, {link['retransmits']} "
+                 f"retransmits, {link['failsafe_events']} failsafe")
+        if "motors_off_at_s" in r:
+            line += f", motors off at {r['motors_off_at_s']:.3f} s"
     return line + f", {r['sim_rtf']:.0f}x real time"

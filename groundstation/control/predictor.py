@@ -15,7 +15,7 @@ import math
 import control
 import numpy as np
 
-from protocol.state_vector import N_STATES, X, Y, YAW
+from protocol.state_vector import N_STATES, YAW, X, Y
 
 from .linearise import LinearModel
 

@@ -8,10 +8,12 @@ channel (no delay, no loss, no serial hop), so controller problems show up apart
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
 from protocol.pwm import decode_pwm
+from protocol.serial_frame import FRAME_PWM, FRAME_STATE, SerialFramer
 from protocol.state_packets import StateSample, encode_state
 
 #: The ground station's side of the ideal link: (l, q, now_us) -> PWM payload bytes or None.
@@ -65,3 +67,68 @@ class IdealLinkVehicle:
         cmd = decode_pwm(payload, self.fmt)
         self.last_pwm_us = cmd.pwm_us
         self.plant.apply_pwm(cmd.pwm_us)
+
+
+class _HostEnd:
+    """The laptop's end of the ideal serial link: bytes arrive the instant they are sent."""
+
+    def __init__(self, scheduler: Scheduler, on_write: Callable[[bytes], None]):
+        self._inbox = bytearray()
+        self._on_write = on_write
+        self.arrival = scheduler.signal("ideal.host.arrival")
+
+    def deliver(self, data: bytes) -> None:
+        self._inbox += data
+        self.arrival.fire()
+
+    def read_available(self) -> bytes:
+        data, self._inbox = bytes(self._inbox), bytearray()
+        return data
+
+    def write(self, data: bytes) -> int:
+        self._on_write(bytes(data))
+        return len(data)
+
+
+class IdealSerialVehicle:
+    """The ideal link behind a serial-frame interface, for flights that need a SerialLink.
+
+    Each MCU cycle the drone's state goes out as an 'S' frame that lands at once; 'P' frames from
+    the laptop are applied the moment they are written.  Arms on 'arm', cuts the motors on
+    'disarm'/'kill'; no radio, no serial timing, no failsafe (that is what ``--link nrf24`` is
+    for).  Exposes the same ``host``/``plant``/``esc_pwm_us`` as the emulated vehicle.
+    """
+
+    def __init__(self, scheduler: Scheduler, plant: Plant, *, fmt: str = "binary",
+                 armed: bool = False):
+        self.plant = plant
+        self.fmt = fmt
+        self.armed = armed
+        self.seq = 0
+        self.esc_pwm_us: tuple[int, ...] | None = None
+        self._framer = SerialFramer()
+        self.host = _HostEnd(scheduler, self._from_laptop)
+        self._off = tuple(plant.actuation.motors_off_pwm().tolist())
+        scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
+                        name="ideal-serial-cycle")
+
+    def _cycle(self, now_us: int) -> None:
+        sample = sample_from_truth(self.plant, self.seq, now_us)
+        if not self.armed:
+            sample = replace(sample, armed=False)
+        l_pkt, q_pkt = encode_state(sample, self.fmt)
+        self.seq += 1
+        self.host.deliver(self._framer.encode(FRAME_STATE, l_pkt + q_pkt))
+
+    def _from_laptop(self, data: bytes) -> None:
+        self._framer.feed(data)
+        while (frame := self._framer.next_frame()) is not None:
+            if frame.type != FRAME_PWM:
+                continue
+            cmd = decode_pwm(frame.payload, self.fmt)
+            if cmd.command == "arm":
+                self.armed = True
+            elif cmd.command in ("disarm", "kill"):
+                self.armed = False
+            self.esc_pwm_us = cmd.pwm_us if self.armed else self._off
+            self.plant.apply_pwm(self.esc_pwm_us)

@@ -18,11 +18,15 @@ from protocol.preset import VehicleParams
 from ..autopilot import Autopilot, TrajectoryPilot
 from ..control.loop import ControlLoop
 from ..control.lqr import design_lqr
+from ..control.predictor import StatePredictor
+from ..links.serial_link import SerialLink
 from .ideal_link import IdealLinkVehicle
 from .metrics import FlightRecorder
+from .rig import SerialRig, ack_payload_delay_s, build_vehicle
 from .scenarios import Scenario, build_scenario
 
-CONTROLLERS = ("lqr", "dlqr", "lqr-i")
+CONTROLLERS = ("lqr", "lqr-i", "lqr-c")
+LINKS = ("ideal", "nrf24")
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,12 @@ class SimOptions:
     step_axis: str = "x"
     step_m: float = 2.0
     speed_m_s: float = 2.0
+    data_rate: str = "1M"
+    loss: str = "none"
+    cut_link_at_s: float | None = None
+    failsafe_timeout_s: float = 0.5
+    serial_garble: float = 0.0
+    latency_comp: bool = True
 
 
 def design_for(params: VehicleParams, controller: str):
@@ -57,12 +67,31 @@ class Flight:
         self.scenario = scenario
         self.options = options
         self.scheduler = Scheduler()
-        self.plant = Plant(params, state12=scenario.state0, hovering=True, on_ground=False)
-        self.scheduler.add_world(self.plant)
-        self.loop = ControlLoop(params, design_for(params, options.controller))
+        design = design_for(params, options.controller)
+        predictor = None
+        if options.link == "nrf24" and options.latency_comp:
+            predictor = StatePredictor(design.model, ack_payload_delay_s(
+                params, options.fmt, options.data_rate))
+        self.loop = ControlLoop(params, design, predictor=predictor)
         self.autopilot = Autopilot(self.loop, TrajectoryPilot(scenario.trajectory),
                                    fmt=options.fmt)
-        self.vehicle = IdealLinkVehicle(self.scheduler, self.plant,
+        if options.link == "nrf24":
+            vehicle = build_vehicle(
+                self.scheduler, params, fmt=options.fmt, data_rate=options.data_rate,
+                loss=options.loss, seed=options.seed,
+                failsafe_timeout_s=options.failsafe_timeout_s,
+                serial_garble=options.serial_garble, state12=scenario.state0, airborne=True)
+            self.rig = SerialRig(self.scheduler, vehicle, lambda transport: SerialLink(
+                transport, self.autopilot.on_state_packets, fmt=options.fmt,
+                failsafe_timeout_s=options.failsafe_timeout_s,
+                expected_rate_hz=float(params.rates.mcu_hz)))
+            if options.cut_link_at_s is not None:
+                vehicle.air.cut(s_to_us(options.cut_link_at_s))
+            self.plant = vehicle.plant
+        else:
+            self.plant = Plant(params, state12=scenario.state0, hovering=True, on_ground=False)
+            self.scheduler.add_world(self.plant)
+            self.rig = IdealLinkVehicle(self.scheduler, self.plant,
                                         self.autopilot.on_state_packets, fmt=options.fmt)
         self.recorder = FlightRecorder()
         # record after the cycle has run (higher priority number = later at the same µs)
@@ -72,12 +101,43 @@ class Flight:
     def _record(self, now_us: int) -> None:
         ref = self.loop.last_reference
         ref_pos = ref.pos_ned_m if ref is not None else self.scenario.target_ned_m
-        self.recorder.record(now_us, self.plant.x[:12], ref_pos, self.vehicle.last_pwm_us,
+        self.recorder.record(now_us, self.plant.x[:12], ref_pos, self.rig.last_pwm_us,
                              self.plant.cmd)
 
     def run(self) -> FlightRecorder:
         self.scheduler.run_until(s_to_us(self.scenario.duration_s))
         return self.recorder
+
+    def link_result(self) -> dict:
+        """The ``link`` block of the JSON, plus failsafe timing when the link was cut."""
+        opts = self.options
+        if opts.link == "ideal":
+            v = self.rig
+            return {"link": {"type": "ideal", "format": opts.fmt, "sent": v.sent,
+                             "acked": v.acked, "lost": v.sent - v.acked, "retransmits": 0,
+                             "crc_errors": 0, "duplicates": 0, "resyncs": 0,
+                             "failsafe_events": 0}}
+        stats = self.rig.vehicle.stats()
+        radio, drone, ground = stats["radio"], stats["drone"], stats["ground_mcu"]
+        health = self.rig.link.health(self.scheduler.now_us())
+        out = {"link": {
+            "type": "nrf24", "format": opts.fmt, "data_rate": opts.data_rate, "loss": opts.loss,
+            "sent": radio["sent"], "acked": radio["acked"], "lost": radio["lost"],
+            "retransmits": radio["retransmits"], "crc_errors": radio["crc_errors"],
+            "duplicates": radio["duplicates"],
+            "resyncs": ground.get("resyncs", 0) + health.serial_resyncs,
+            "failsafe_events": drone["failsafe_events"],
+            "serial": stats["serial"], "serial_drops": dict(health.drops),
+            "state_rate_hz": health.state_rate_hz, "loss_pct": health.loss_pct,
+            "rtt_ms": health.rtt_ms, "ack_age_ms": health.ack_age_ms,
+            "link_lost_events": health.lost_events,
+            "pwm_age_cycles": drone["pwm_age_cycles"], "loop_overruns": drone["loop_overruns"],
+        }, "latency_comp": opts.latency_comp}
+        if drone["failsafe_at_s"]:
+            out["failsafe_at_s"] = drone["failsafe_at_s"][0]
+        if drone["motors_off_at_s"]:
+            out["motors_off_at_s"] = drone["motors_off_at_s"][0]
+        return out
 
 
 def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
@@ -93,11 +153,12 @@ def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
         "preset": params.name,
         "scenario": scenario.name,
         "controller": options.controller,
-        "link": {"type": options.link, "format": options.fmt, "sent": flight.vehicle.sent,
-                 "acked": flight.vehicle.acked, "lost": flight.vehicle.sent - flight.vehicle.acked},
         "seed": options.seed,
         "duration_s": scenario.duration_s,
     }
+    result.update(flight.link_result())
+    if options.cut_link_at_s is not None:
+        result["cut_link_at_s"] = options.cut_link_at_s
     result.update(recorder.summary(target_ned_m=scenario.target_ned_m,
                                    settle_from_s=scenario.settle_from_s,
                                    step_axis=scenario.step_axis, step_m=scenario.step_m))
