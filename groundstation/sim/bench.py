@@ -13,6 +13,7 @@ import numpy as np
 
 from firmware_sim.plant import Plant
 from firmware_sim.plant.reference_numpy import NumpyPlant
+from firmware_sim.scheduler import s_to_us
 from protocol.preset import load_preset
 
 from ..control.controller import LqrController
@@ -83,9 +84,120 @@ def closed_loop_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterato
     yield "closed_loop_speedup", result["sim_rtf"] / rtf_base, "ratio"
 
 
+def _rate(fn: Callable[[], object], n: int) -> float:
+    """Calls per second of ``fn`` over ``n`` calls."""
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return n / (time.perf_counter() - t0)
+
+
+def codec_figures(n: int = 20_000) -> Iterator[Row]:
+    """Per-cycle codecs: frames/s, the binary state encoder beside its checked slow path."""
+    from protocol import state_packets as sp
+    from protocol.pwm import PwmCommand, decode_pwm, encode_pwm
+    from protocol.serial_frame import FRAME_STATE, SerialFramer
+
+    sample = sp.StateSample(seq=7, t_ms=1234, roll_rad=0.03, pitch_rad=-0.04, yaw_rad=1.57,
+                            p_rad_s=0.02, q_rad_s=-0.06, r_rad_s=0.98, u_m_s=1.0, v_m_s=-0.25,
+                            w_m_s=0.03, x_m=12.3, y_m=-6.8, z_m=-1.5, vbat_v=15.2, armed=True,
+                            failsafe=False, gnss_fix=True, estimator_ok=True)
+    l_pkt, q_pkt = sp.encode_state(sample)
+    cmd = PwmCommand(7, (1500, 1510, 1490, 1505))
+    payload = encode_pwm(cmd)
+    framer = SerialFramer()
+    wire = framer.encode(FRAME_STATE, l_pkt + q_pkt) * 100
+    enc = _rate(lambda: sp.encode_state(sample), n)
+    enc_checked = _rate(lambda: sp._encode_binary_checked(sample), n)
+    yield "state_binary_encode", enc, "pairs/s"
+    yield "state_binary_encode_checked_baseline", enc_checked, "pairs/s"
+    yield "state_binary_encode_speedup", enc / enc_checked, "ratio"
+    yield "state_binary_decode", _rate(lambda: sp.decode_state(l_pkt, q_pkt), n), "pairs/s"
+    yield "state_ascii_encode", _rate(lambda: sp.encode_state(sample, "ascii"), n), "pairs/s"
+    yield "pwm_binary_encode", _rate(lambda: encode_pwm(cmd), n), "payloads/s"
+    yield "pwm_binary_decode", _rate(lambda: decode_pwm(payload), n), "payloads/s"
+
+    def deframe():
+        framer.feed(wire)
+        while framer.next_frame() is not None:
+            pass
+
+    yield "serial_deframe", 100 * _rate(deframe, max(1, n // 100)), "frames/s"
+
+
+def link_figures() -> Iterator[Row]:
+    """Loop-rate limits of the link: radio (measured by emulation and by formula), serial."""
+    from firmware_sim.radio import RadioConfig, lq_cycle_time_us, max_loop_rate_hz
+    from protocol.nrf24 import DATA_RATES_BPS, airtime_us
+
+    for name, bps in DATA_RATES_BPS.items():
+        cfg = RadioConfig(data_rate_bps=bps)
+        measured = max_loop_rate_hz(bps)
+        formula = 1e6 / lq_cycle_time_us(cfg)
+        # the bare physics: four 130 µs turnarounds and the four frames on air
+        air = sum(airtime_us(n, data_rate_bps=bps) for n in (17, 11, 22, 0))
+        yield f"radio_loop_rate_{name}", measured, "Hz"
+        yield f"radio_loop_rate_{name}_formula", formula, "Hz"
+        # the thesis's ascii packets (L 25, Q 28, PWM 15 bytes): the issue's quoted limits
+        yield f"radio_loop_rate_{name}_ascii_formula", 1e6 / lq_cycle_time_us(
+            cfg, l_len=25, q_len=28, ack_len=15), "Hz"
+        yield f"radio_only_limit_{name}", 1e6 / (4 * 130 + air), "Hz"
+    for fmt in ("binary", "ascii"):
+        yield f"serial_loop_rate_115200_{fmt}", _serial_delivered_hz(fmt), "Hz"
+        yield f"serial_limit_115200_{fmt}", _serial_bound_hz(fmt), "Hz"
+
+
+def _serial_bound_hz(fmt: str, baud: int = 115_200) -> float:
+    """The line's byte rate less the 1 Hz 'T' and 'H' frames, over one 'S' frame per cycle."""
+    from protocol.serial_frame import SerialFramer
+    from protocol.serial_messages import Heartbeat, LinkTelemetry
+
+    f = SerialFramer()
+    s_len = len(f.encode(0x53, bytes(39 if fmt == "binary" else 53)))
+    per_s = len(f.encode(0x54, LinkTelemetry(0).encode())) + len(
+        f.encode(0x48, Heartbeat("ground_mcu").encode()))
+    return (baud / 10 - per_s) / s_len
+
+
+def _serial_delivered_hz(fmt: str, sim_s: float = 3.0) -> float:
+    """Run the drone loop faster than the serial line can carry and count what arrives."""
+    from firmware_sim.scheduler import Scheduler
+    from firmware_sim.vehicle import ArduinoVehicle
+    from protocol.serial_frame import FRAME_STATE, SerialFramer
+
+    sched = Scheduler()
+    vehicle = ArduinoVehicle(sched, load_preset("kth"), fmt=fmt, mcu_hz=400)
+    framer = SerialFramer()
+    states = [0]
+
+    def drain(now_us):
+        framer.feed(vehicle.host.read_available())
+        while (frame := framer.next_frame()) is not None:
+            states[0] += frame.type == FRAME_STATE
+
+    sched.every(1_000, drain)
+    sched.run_until(s_to_us(1.0))  # past boot
+    states[0] = 0
+    sched.run_until(s_to_us(1.0 + sim_s))
+    return states[0] / sim_s
+
+
+def full_link_figures(sim_s: float = 10.0) -> Iterator[Row]:
+    """The whole stack in lockstep: drone MCU, air, ground MCU, serial, ground station."""
+    params = load_preset("kth")
+    ideal = run_scenario(params, SimOptions("hover", duration_s=sim_s))
+    nrf = run_scenario(params, SimOptions("hover", duration_s=sim_s, link="nrf24"))
+    yield "full_link_closed_loop_rtf", nrf["sim_rtf"], "x"
+    yield "ideal_link_closed_loop_rtf", ideal["sim_rtf"], "x"
+    yield "full_link_cost_ratio", ideal["sim_rtf"] / nrf["sim_rtf"], "ratio"
+
+
 SECTIONS: dict[str, Callable[[], Iterator[Row]]] = {
     "plant": plant_figures,
     "closed_loop": closed_loop_figures,
+    "codecs": codec_figures,
+    "link": link_figures,
+    "full_link": full_link_figures,
 }
 
 
