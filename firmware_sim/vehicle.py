@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from firmware_sim.estimation import thesis_design, zoh_design
 from firmware_sim.mcu.drone import DroneConfig, DroneMcu
+from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ, EstimatorStateSource
 from firmware_sim.mcu.ground import GroundConfig, GroundMcu
 from firmware_sim.mcu.state_source import TruthStateSource
 from firmware_sim.plant import Plant
@@ -23,6 +25,10 @@ from protocol.preset import VehicleParams
 #: existing streams keep their numbers)
 STREAM_AIR, STREAM_SERIAL, STREAM_SENSORS = 0, 1, 2
 N_STREAMS = 4
+
+#: What the drone reports: the plant's truth (tests), our Kalman filter, or the thesis's.
+ESTIMATORS = ("truth", "kf", "kth-kf")
+_KF_DESIGNS = {"kf": zoh_design, "kth-kf": thesis_design}
 
 
 class ArduinoVehicle:
@@ -58,6 +64,14 @@ class ArduinoVehicle:
         Override the preset's drone loop rate (loop-rate experiments).
     drone_compute_us, ground_packet_cost_us, ground_frame_cost_us : int, optional
         Override the MCUs' fixed processing costs (see :class:`DroneConfig`, :class:`GroundConfig`).
+    estimator : str
+        The drone's state source: ``"truth"`` (no sensors, the plant's state at the loop rate),
+        ``"kf"`` (BNO055 + BMP280 + GNSS through our Kalman filter) or ``"kth-kf"`` (the same
+        sensors through the thesis's filter); see
+        :class:`~firmware_sim.mcu.estimator_source.EstimatorStateSource`.
+    rate_cutoff_hz : float
+        The estimator's Butterworth rate-filter cut-off (30 Hz; the thesis's 10 Hz destabilises
+        the preset's LQR, see ``DEFAULT_RATE_CUTOFF_HZ``).
     """
 
     def __init__(self, scheduler: Scheduler, params: VehicleParams, *, fmt: str = "binary",
@@ -66,7 +80,8 @@ class ArduinoVehicle:
                  serial_byte_error_rate: float = 0.0, state12=None, airborne: bool = False,
                  auth_key: bytes | None = None, mcu_hz: float | None = None,
                  drone_compute_us: int | None = None, ground_packet_cost_us: int | None = None,
-                 ground_frame_cost_us: int | None = None):
+                 ground_frame_cost_us: int | None = None, estimator: str = "truth",
+                 rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ):
         if not failsafe_timeout_s > 0:
             raise ConfigError(f"failsafe timeout must be positive, got {failsafe_timeout_s!r} s",
                               source="vehicle", key="failsafe_timeout_s")
@@ -87,7 +102,17 @@ class ArduinoVehicle:
         if not loop_hz > 0:
             raise ConfigError(f"MCU rate must be positive, got {loop_hz!r}", source="vehicle",
                               key="mcu_hz")
-        self.state_source = TruthStateSource(scheduler, self.plant, rate_hz=loop_hz)
+        if estimator not in ESTIMATORS:
+            raise ConfigError(f"unknown estimator {estimator!r} (choose from "
+                              f"{', '.join(ESTIMATORS)})", source="vehicle", key="estimator")
+        self.estimator = estimator
+        if estimator == "truth":
+            self.state_source = TruthStateSource(scheduler, self.plant, rate_hz=loop_hz)
+        else:
+            self.state_source = EstimatorStateSource(
+                scheduler, self.plant.truth, streams[STREAM_SENSORS],
+                design=_KF_DESIGNS[estimator](), airborne=airborne,
+                gravity_m_s2=params.gravity_m_s2, rate_cutoff_hz=rate_cutoff_hz)
         drone_cfg = DroneConfig(
             period_us=round(1e6 / loop_hz), fmt=fmt,
             failsafe_timeout_us=s_to_us(failsafe_timeout_s), armed=airborne,
@@ -111,7 +136,7 @@ class ArduinoVehicle:
     def stats(self) -> dict:
         """Link and firmware counters for the run's JSON (times in simulated seconds)."""
         d, g = self.drone_radio.stats, self.ground_radio.stats
-        return {
+        out = {
             "radio": {
                 "sent": d.sent, "acked": d.acked, "lost": d.lost, "retransmits": d.retransmits,
                 "crc_errors": g.crc_errors + d.crc_errors, "duplicates": g.duplicates,
@@ -122,3 +147,6 @@ class ArduinoVehicle:
             "ground_mcu": self.ground.stats(),
             "drone": self.drone.stats(),
         }
+        if self.estimator != "truth":
+            out["estimator"] = self.state_source.stats()
+        return out

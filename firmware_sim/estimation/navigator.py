@@ -113,6 +113,13 @@ class Navigator:
         self.origin = None
         self._collector = OriginCollector()
 
+    def translate(self, delta_pos_ned_m, delta_vel_ned_m_s=(0.0, 0.0, 0.0)) -> None:
+        """Move the armed filter's estimate by a known displacement (see
+        :meth:`PositionKf.translate`; for scenarios that start in the air)."""
+        if not self.armed:
+            raise RuntimeError("cannot translate the estimate of a disarmed navigator")
+        self.kf.translate(delta_pos_ned_m, delta_vel_ned_m_s)
+
     def estimate(self) -> PositionEstimate | None:
         return self.kf.estimate() if self.armed else None
 

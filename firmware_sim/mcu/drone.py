@@ -96,7 +96,9 @@ class DroneMcu:
     chip : Nrf24Chip
         The drone's radio (PTX: it never listens).
     source : StateSource
-        Where the reported state comes from.
+        Where the reported state comes from; it is also asked before arming
+        (``ready_to_arm``) and told when the arming state changes (``on_arming``), so an
+        estimator can freeze its origin without the MCU knowing how.
     esc_output : callable
         ``esc_output(pwm_us)`` with four pulses, µs: the ESCs (the plant's ``apply_pwm``).
     config : DroneConfig
@@ -171,9 +173,15 @@ class DroneMcu:
     def _apply(self, cmd: PwmCommand, now_us: int) -> None:
         if cmd.seq is not None:
             self.pwm_age_cycles[(self.seq - cmd.seq) & 0xFF] += 1
-        enabled = self.failsafe.accept(cmd, now_us)
+        fs = self.failsafe
+        was_armed = fs.armed
+        # the pre-arm check only matters when an arm could happen (and costs nothing otherwise)
+        allowed = fs.motors_enabled or self.source.ready_to_arm(now_us)
+        enabled = fs.accept(cmd, now_us, arm_allowed=allowed)
         self._output(cmd.pwm_us if enabled else self.motors_off_pwm_us)
         self._arm_watchdog()
+        if fs.armed != was_armed:
+            self.source.on_arming(fs.armed, now_us)
 
     def _output(self, pwm_us: Sequence[int]) -> None:
         self.esc_pwm_us = tuple(pwm_us)
@@ -194,6 +202,7 @@ class DroneMcu:
         if fs.expire(now_us):
             self._output(self.motors_off_pwm_us)
             self.motors_off_at_us.append(now_us)
+            self.source.on_arming(False, now_us)
 
     # -- reporting ------------------------------------------------------------------------
     def stats(self) -> dict:
@@ -208,6 +217,7 @@ class DroneMcu:
             "failsafe_at_s": [t / 1e6 for t in rec.failsafe_at_us],
             "motors_off_at_s": [t / 1e6 for t in self.motors_off_at_us],
             "armed_at_s": [t / 1e6 for t in rec.armed_at_us],
+            "arm_refused": rec.arm_refused,
             "commands": dict(rec.commands),
             "pwm_valid": self.decoder.valid,
             "pwm_rejected": dict(self.decoder.rejected),

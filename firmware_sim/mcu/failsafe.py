@@ -10,6 +10,8 @@ Rules:
   its motors off already, so an idle drone on the ground never "fails safe";
 * binary/auth: command ``arm`` arms (and clears a latched failsafe), ``disarm`` and ``kill``
   disarm (a failsafe stays latched through them);
+* a pre-arm check (``arm_allowed=False``, e.g. no GNSS fix yet) refuses an arm, counted in
+  ``record.arm_refused``; the ground station keeps asking until the drone reports armed;
 * ascii has no command byte: the drone arms, at power-up and out of a failsafe alike, on a
   *rise* (any pulse above 1000 µs) that follows at least 1 s of valid all-000 payloads without a
   gap (a failsafe deadline passing counts as a gap).  A rise after a shorter zero spell restarts
@@ -34,6 +36,7 @@ class FailsafeRecord:
     failsafe_at_us: list[int] = field(default_factory=list)
     armed_at_us: list[int] = field(default_factory=list)
     disarmed_at_us: list[int] = field(default_factory=list)
+    arm_refused: int = 0
     commands: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
         ("arm", "disarm", "kill"), 0))
 
@@ -70,6 +73,7 @@ class LinkFailsafe:
         self.failsafe = False
         self.last_valid_us = int(now_us)
         self._zero_since_us: int | None = None
+        self._arm_allowed = True
         self.record = FailsafeRecord()
         if self.armed:
             self.record.armed_at_us.append(int(now_us))
@@ -83,11 +87,15 @@ class LinkFailsafe:
     def motors_enabled(self) -> bool:
         return self.armed and not self.failsafe
 
-    def accept(self, cmd: PwmCommand, now_us: int) -> bool:
-        """Take one valid PWM payload; return True when its pulses may drive the motors."""
+    def accept(self, cmd: PwmCommand, now_us: int, *, arm_allowed: bool = True) -> bool:
+        """Take one valid PWM payload; return True when its pulses may drive the motors.
+
+        ``arm_allowed`` False is a failed pre-arm check: an arm request is refused.
+        """
         if now_us > self.deadline_us:
             self._zero_since_us = None     # the deadline passed unseen: a gap in any zero spell
         self.last_valid_us = int(now_us)
+        self._arm_allowed = arm_allowed
         if self.fmt == "ascii":
             self._ascii_arming(cmd, now_us)
         elif cmd.command != "none":
@@ -109,6 +117,9 @@ class LinkFailsafe:
     def _command(self, command: str, now_us: int) -> None:
         self.record.commands[command] += 1
         if command == "arm":
+            if not self.motors_enabled and not self._arm_allowed:
+                self.record.arm_refused += 1
+                return
             if not self.motors_enabled:
                 self.record.armed_at_us.append(int(now_us))
             self.armed, self.failsafe = True, False

@@ -1,10 +1,11 @@
 """Where the drone MCU gets the state it reports: a small interface and its no-sensor stand-in.
 
 The MCU loop asks a *state source* for the latest state once per cycle and adds what only the MCU
-knows (seq, its clock, arming and failsafe status, battery).  Today the only source is
-:class:`TruthStateSource`: no sensors, the plant's true state sampled at the sensor rate.  It is
-replaced by the estimator (IMU + GNSS + barometer through a Kalman filter) in issue [3/7] and kept
-for tests; an estimator source only has to offer the same ``read(now_us) -> StateReport``.
+knows (seq, its clock, arming and failsafe status, battery).  Two sources exist:
+:class:`TruthStateSource` (no sensors, the plant's true state sampled at the sensor rate; for
+tests and for flying the link stack apart from estimation errors) and
+:class:`~firmware_sim.mcu.estimator_source.EstimatorStateSource` (BNO055 + GNSS + BMP280 through
+the navigator's filters, what the real drone reports).
 """
 
 from __future__ import annotations
@@ -60,17 +61,25 @@ class StateReport:
 
 
 class StateSource(Protocol):
-    """What the drone MCU reads once per cycle."""
+    """What the drone MCU reads once per cycle, and tells about arming."""
 
     def read(self, now_us: int) -> StateReport:
         """The newest state sampled at or before ``now_us``."""
+        ...
+
+    def ready_to_arm(self, now_us: int) -> bool:
+        """Pre-arm check: may the drone arm now (an estimator needs its first fix)?"""
+        ...
+
+    def on_arming(self, armed: bool, now_us: int) -> None:
+        """The MCU armed (True) or disarmed, failsafe included (False), at ``now_us``."""
         ...
 
 
 class TruthStateSource:
     """No sensors: the plant's true state, sampled at ``rate_hz`` by a scheduler task.
 
-    Replaced by the estimator in issue [3/7]; kept for tests and for flying the link stack apart
+    The no-sensor source: kept for tests and for flying the link stack apart
     from estimation errors.  It reports ``gnss_fix`` and ``estimator_ok`` as True (truth is
     always available) and positions from the plant's origin, which stands for the arming point.
 
@@ -104,3 +113,9 @@ class TruthStateSource:
 
     def read(self, now_us: int) -> StateReport:
         return self._latest
+
+    def ready_to_arm(self, now_us: int) -> bool:
+        return True
+
+    def on_arming(self, armed: bool, now_us: int) -> None:
+        """Truth needs no origin: positions stay from the plant's origin."""

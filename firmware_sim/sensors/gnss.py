@@ -95,10 +95,14 @@ class Gnss:
     ----------
     config : GnssConfig
     rng : numpy.random.Generator
+    power_on_us : int
+        When the receiver was switched on; ``time_to_fix_s`` counts from here (a vehicle whose
+        scenario starts in the air was powered up before its t = 0).
     """
 
-    def __init__(self, config: GnssConfig, rng: np.random.Generator):
+    def __init__(self, config: GnssConfig, rng: np.random.Generator, *, power_on_us: int = 0):
         self.config = config
+        self.power_on_us = int(power_on_us)
         self.period_us = round(1e6 / config.rate_hz)
         self.latency_us = round(config.latency_s * 1e6)
         self._rng = rng
@@ -109,7 +113,7 @@ class Gnss:
         self._last_t_us: int | None = None
 
     def _has_fix(self, t_s: float) -> bool:
-        if t_s < self.config.time_to_fix_s:
+        if t_s - self.power_on_us * 1e-6 < self.config.time_to_fix_s:
             return False
         return not any(start <= t_s < end for start, end in self.config.outages_s)
 
