@@ -34,6 +34,13 @@ def register(subparsers) -> None:
                    help="probability that a serial byte is replaced by garbage")
     p.add_argument("--no-latency-comp", dest="latency_comp", action="store_false",
                    help="do not predict the state over the ACK-payload delay")
+    p.add_argument("--estimator", choices=("truth", "kf", "kth-kf"), default=None,
+                   help="what the drone reports: the plant's true state, our Kalman filter or "
+                        "the thesis's (BNO055 + BMP280 + GNSS); kf and kth-kf need --link nrf24 "
+                        "(default: kf with --link nrf24, truth with --link ideal)")
+    p.add_argument("--rate-cutoff", dest="rate_cutoff_hz", type=positive_float, default=None,
+                   metavar="HZ", help="the estimator's Butterworth rate-filter cut-off "
+                                      "(default 30; the thesis's 10 destabilises the loop)")
     p.add_argument("--axis", dest="step_axis", choices=("x", "y", "z"), default="x",
                    help="axis of the step scenario (z climbs)")
     p.add_argument("--step-m", type=positive_float, default=2.0, metavar="M")
@@ -49,13 +56,16 @@ def run(args: argparse.Namespace) -> int:
     from ..sim.runner import SimOptions, run_scenario
 
     params = load_preset(args.preset)
+    estimator = args.estimator or ("kf" if args.link == "nrf24" else "truth")
+    extra = {} if args.rate_cutoff_hz is None else {"rate_cutoff_hz": args.rate_cutoff_hz}
     options = SimOptions(scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                          controller=args.controller, link=args.link, fmt=args.fmt,
                          step_axis=args.step_axis, step_m=args.step_m, speed_m_s=args.speed,
                          data_rate=args.data_rate, loss=args.loss,
                          cut_link_at_s=args.cut_link_at,
                          failsafe_timeout_s=args.failsafe_timeout,
-                         serial_garble=args.serial_garble, latency_comp=args.latency_comp)
+                         serial_garble=args.serial_garble, latency_comp=args.latency_comp,
+                         estimator=estimator, **extra)
     if args.link == "ideal" and (args.loss != "none" or args.cut_link_at is not None
                                  or args.serial_garble):
         from protocol.errors import ConfigError
@@ -77,13 +87,29 @@ def _probability(text: str) -> float:
     return value
 
 
+def _settle(value) -> str:
+    return "never" if value is None else f"{value:.2f} s"
+
+
 def summary_line(r: dict) -> str:
-    settle = "never" if r["settle_time_s"] is None else f"{r['settle_time_s']:.2f} s"
-    line = (f"{r['preset']} {r['scenario']}: {r['duration_s']:.1f} s, settle {settle}, "
-            f"final error {r['final_pos_err_m']:.3f} m, RMSE {r['rmse_m']:.3f} m, "
-            f"max tilt {r['max_tilt_deg']:.1f} deg, PWM {r['pwm_us_min']}-{r['pwm_us_max']} us")
-    if "overshoot_m" in r:
-        line += f", overshoot {r['overshoot_m']:.3f} m ({r['overshoot_pct']:.1f} %)"
+    estimated = r.get("estimator", "truth") != "truth"
+    # with an estimator, settling is judged on the controller's view (estimate vs reference);
+    # the true errors follow it
+    view = r["control"] if estimated else r
+    line = (f"{r['preset']} {r['scenario']}: {r['duration_s']:.1f} s, "
+            f"{'estimator ' + r['estimator'] + ', control ' if estimated else ''}"
+            f"settle {_settle(view['settle_time_s'])}, final error "
+            f"{view['final_pos_err_m']:.3f} m, RMSE {view['rmse_m']:.3f} m")
+    if "overshoot_m" in view:
+        line += f", overshoot {view['overshoot_m']:.3f} m ({view['overshoot_pct']:.1f} %)"
+    if estimated:
+        est = r["est_rmse"]
+        line += (f"; true final error {r['final_pos_err_m']:.3f} m, RMSE {r['rmse_m']:.3f} m; "
+                 f"estimate horizontal RMSE {est['horiz_pos_m']:.2f} m (raw GNSS "
+                 f"{est['raw_gnss_horiz_m']:.2f} m), z {est['z_m']:.2f} m, velocity "
+                 f"{max(est['u_m_s'], est['v_m_s'], est['w_m_s']):.3f} m/s")
+    line += (f", max tilt {r['max_tilt_deg']:.1f} deg, "
+             f"PWM {r['pwm_us_min']}-{r['pwm_us_max']} us")
     link = r["link"]
     if link["type"] == "nrf24":
         line += (f"; link {link['acked']}/{link['sent']} acked, {link['retransmits']} "

@@ -1,4 +1,19 @@
-"""Figures of a headless flight: settling, tracking error, tilt, pulse range, overshoot."""
+"""Figures of a headless flight: settling, tracking error, tilt, pulse range, overshoot, and the
+estimator's errors.
+
+Two views of the same flight, because with an estimator they differ by the estimation error
+(GNSS-based positions are metres off):
+
+- *true* figures (the top-level keys, meaning unchanged from issue [1/7]): the plant's true
+  position against the reference.  They answer "where did the vehicle really go".
+- *control* figures (the ``control`` block, same keys): the state the controller received (the
+  drone's report, decoded) against the reference it was compared with.  They answer "did the
+  loop do what it was told with what it knew" -- the only settle/overshoot criterion an
+  estimated-state flight can meet.  With the truth source the two agree to within one cycle.
+
+``est_rmse`` compares what the drone reported (its state source, sampled at the recorder's
+instant) with the truth at that instant, per state, plus the raw GNSS fixes' horizontal error.
+"""
 
 from __future__ import annotations
 
@@ -6,58 +21,140 @@ import math
 
 import numpy as np
 
+from protocol.frames import wrap_pi
+from protocol.state_vector import STATE_NAMES, YAW
+
 SETTLE_BAND_M = 0.05
+#: Windows of the drift check (first and last seconds of a flight).
+DRIFT_WINDOW_S = 20.0
+
+_ANGLE_STATES = frozenset({"roll", "pitch", "yaw"})
+_RATE_STATES = frozenset({"p", "q", "r"})
+
+
+def _json_key(name: str) -> str:
+    """State name with the unit the JSON reports it in (angles in degrees)."""
+    if name in _ANGLE_STATES:
+        return f"{name}_deg"
+    if name in _RATE_STATES:
+        return f"{name}_deg_s"
+    return f"{name}_m_s" if name in ("u", "v", "w") else f"{name}_m"
 
 
 class FlightRecorder:
-    """Collects true position, reference, tilt and pulses once per control cycle."""
+    """Collects true state, reference, the controller's view, the drone's report, tilt and
+    pulses once per control cycle, and the raw GNSS fixes as they reach the filter."""
 
     def __init__(self):
         self._t_us: list[int] = []
         self._pos: list[list[float]] = []
         self._ref: list[list[float]] = []
+        self._view: list[list[float]] = []
+        self._true12: list[list[float]] = []
+        self._est12: list[list[float]] = []
         self._tilt: list[float] = []
         self._pwm: list[tuple[int, ...]] = []
         self._cmd: list[list[float]] = []
+        self._fix_err_ne: list[list[float]] = []
 
     def record(self, t_us: int, true_state12: np.ndarray, ref_pos_ned_m, pwm_us,
-               actuator_cmd) -> None:
+               actuator_cmd, *, view_state12=None, est_report=None) -> None:
+        """One control cycle.  ``view_state12``: the state the controller last received (None
+        before the first: the truth stands in); ``est_report``: the drone's StateReport now."""
         # plain lists of floats: this runs every control cycle
+        true12 = true_state12.tolist()
         self._t_us.append(t_us)
-        self._pos.append(true_state12[9:12].tolist())
+        self._pos.append(true12[9:12])
         self._ref.append(ref_pos_ned_m.tolist())
-        self._tilt.append(math.acos(max(-1.0, min(1.0, math.cos(true_state12[0])
-                                                   * math.cos(true_state12[1])))))
+        view = true12 if view_state12 is None else view_state12.tolist()
+        self._view.append(view[9:12])
+        if est_report is not None:
+            r = est_report
+            self._true12.append(true12)
+            self._est12.append([r.roll_rad, r.pitch_rad, r.yaw_rad, r.p_rad_s, r.q_rad_s,
+                                r.r_rad_s, r.u_m_s, r.v_m_s, r.w_m_s, r.x_m, r.y_m, r.z_m])
+        self._tilt.append(math.acos(max(-1.0, min(1.0, math.cos(true12[0])
+                                                   * math.cos(true12[1])))))
         self._pwm.append(pwm_us)
         self._cmd.append(actuator_cmd.tolist())
 
+    def record_fix(self, t_fix_us: int, fix_ned_m, true_pos_ned_m) -> None:
+        """A GNSS fix as the armed filter got it (NED from the arming origin) and the truth at
+        the instant it describes."""
+        self._fix_err_ne.append([float(fix_ned_m[0] - true_pos_ned_m[0]),
+                                 float(fix_ned_m[1] - true_pos_ned_m[1])])
+
     def arrays(self) -> dict[str, np.ndarray]:
         return {"t_s": np.array(self._t_us) / 1e6, "pos": np.array(self._pos),
-                "ref": np.array(self._ref), "tilt_rad": np.array(self._tilt),
-                "pwm": np.array(self._pwm), "cmd": np.array(self._cmd)}
+                "ref": np.array(self._ref), "view_pos": np.array(self._view),
+                "true12": np.array(self._true12), "est12": np.array(self._est12),
+                "fix_err_ne": np.array(self._fix_err_ne),
+                "tilt_rad": np.array(self._tilt), "pwm": np.array(self._pwm),
+                "cmd": np.array(self._cmd)}
 
     def summary(self, *, target_ned_m, settle_from_s: float | None,
                 step_axis: int | None = None, step_m: float = 0.0) -> dict:
-        """The JSON figures of ``quadgs sim`` (see DESIGN.md §7 and issue [1/7])."""
+        """The JSON figures of ``quadgs sim`` (see DESIGN.md §7, issues [1/7] and [3/7])."""
         a = self.arrays()
-        t, pos, ref = a["t_s"], a["pos"], a["ref"]
-        err = np.linalg.norm(pos - ref, axis=1)
-        out = {
-            "settle_time_s": None,
-            "final_pos_err_m": float(np.linalg.norm(pos[-1] - np.asarray(target_ned_m))),
-            "rmse_m": float(np.sqrt(np.mean(err**2))),
-            "max_err_m": float(err.max()),
+        out = tracking_figures(a["t_s"], a["pos"], a["ref"], target_ned_m=target_ned_m,
+                               settle_from_s=settle_from_s, step_axis=step_axis,
+                               step_m=step_m)
+        out.update({
             "max_tilt_deg": float(np.degrees(a["tilt_rad"].max())),
             "pwm_us_min": int(a["pwm"].min()),
             "pwm_us_max": int(a["pwm"].max()),
             "actuator_cmd_min": float(a["cmd"].min()),
             "actuator_cmd_max": float(a["cmd"].max()),
-        }
-        if settle_from_s is not None:
-            out["settle_time_s"] = settle_time_s(t, err, settle_from_s)
-        if step_axis is not None:
-            out.update(overshoot(t, pos[:, step_axis], float(ref[-1, step_axis]), step_m))
+        })
+        out["control"] = tracking_figures(a["t_s"], a["view_pos"], a["ref"],
+                                          target_ned_m=target_ned_m,
+                                          settle_from_s=settle_from_s, step_axis=step_axis,
+                                          step_m=step_m)
+        if len(a["est12"]):
+            out["est_rmse"] = estimation_figures(a["t_s"], a["est12"], a["true12"],
+                                                 a["fix_err_ne"])
         return out
+
+
+def tracking_figures(t_s, pos, ref, *, target_ned_m, settle_from_s: float | None,
+                     step_axis: int | None = None, step_m: float = 0.0) -> dict:
+    """Settling, final error, RMSE, max error and overshoot of ``pos`` against ``ref``."""
+    err = np.linalg.norm(pos - ref, axis=1)
+    out = {
+        "settle_time_s": None,
+        "final_pos_err_m": float(np.linalg.norm(pos[-1] - np.asarray(target_ned_m))),
+        "rmse_m": float(np.sqrt(np.mean(err**2))),
+        "max_err_m": float(err.max()),
+    }
+    if settle_from_s is not None:
+        out["settle_time_s"] = settle_time_s(t_s, err, settle_from_s)
+    if step_axis is not None:
+        out.update(overshoot(t_s, pos[:, step_axis], float(ref[-1, step_axis]), step_m))
+    return out
+
+
+def estimation_figures(t_s, est12: np.ndarray, true12: np.ndarray, fix_err_ne: np.ndarray
+                       ) -> dict:
+    """Per-state RMSE of the drone's report against the truth (angles and rates in degrees),
+    horizontal position RMSE beside the raw GNSS fixes', and the velocity drift check: RMSE of
+    u, v, w over the first and the last ``DRIFT_WINDOW_S``."""
+    err = est12 - true12
+    err[:, YAW] = np.vectorize(wrap_pi)(err[:, YAW]) if len(err) else err[:, YAW]
+    rmse = np.sqrt(np.mean(err ** 2, axis=0))
+    out = {}
+    for i, name in enumerate(STATE_NAMES):
+        scale = math.degrees(1.0) if name in _ANGLE_STATES | _RATE_STATES else 1.0
+        out[_json_key(name)] = float(rmse[i] * scale)
+    out["horiz_pos_m"] = float(np.sqrt(np.mean(np.sum(err[:, 9:11] ** 2, axis=1))))
+    out["raw_gnss_horiz_m"] = (float(np.sqrt(np.mean(np.sum(fix_err_ne ** 2, axis=1))))
+                               if len(fix_err_ne) else None)
+    out["raw_gnss_fixes"] = int(len(fix_err_ne))
+    first = t_s <= t_s[0] + DRIFT_WINDOW_S
+    last = t_s >= t_s[-1] - DRIFT_WINDOW_S
+    for label, mask in (("first_20s", first), ("last_20s", last)):
+        win = np.sqrt(np.mean(err[mask][:, 6:9] ** 2, axis=0))
+        out[label] = {"u_m_s": float(win[0]), "v_m_s": float(win[1]), "w_m_s": float(win[2])}
+    return out
 
 
 def settle_time_s(t_s: np.ndarray, err_m: np.ndarray, from_s: float,

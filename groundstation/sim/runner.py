@@ -11,8 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler, s_to_us
+from firmware_sim.vehicle import ESTIMATORS, ArduinoVehicle
+from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 
 from ..autopilot import Autopilot, TrajectoryPilot
@@ -22,7 +25,7 @@ from ..control.predictor import StatePredictor
 from ..links.serial_link import SerialLink
 from .ideal_link import IdealLinkVehicle
 from .metrics import FlightRecorder
-from .rig import SerialRig, ack_payload_delay_s, build_vehicle
+from .rig import SerialRig, ack_payload_delay_s
 from .scenarios import Scenario, build_scenario
 
 CONTROLLERS = ("lqr", "lqr-i", "lqr-c")
@@ -48,6 +51,16 @@ class SimOptions:
     failsafe_timeout_s: float = 0.5
     serial_garble: float = 0.0
     latency_comp: bool = True
+    estimator: str = "truth"
+    rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ
+
+    def __post_init__(self):
+        if self.estimator not in ESTIMATORS:
+            raise ConfigError(f"unknown estimator {self.estimator!r} (choose from "
+                              f"{', '.join(ESTIMATORS)})", key="--estimator")
+        if self.estimator != "truth" and self.link != "nrf24":
+            raise ConfigError(f"{self.estimator} needs --link nrf24 (the ideal link "
+                              "reports the plant's true state)", key="--estimator")
 
 
 def design_for(params: VehicleParams, controller: str):
@@ -75,12 +88,20 @@ class Flight:
         self.loop = ControlLoop(params, design, predictor=predictor)
         self.autopilot = Autopilot(self.loop, TrajectoryPilot(scenario.trajectory),
                                    fmt=options.fmt)
+        self.vehicle: ArduinoVehicle | None = None
+        self.recorder = FlightRecorder()
         if options.link == "nrf24":
-            vehicle = build_vehicle(
+            # rig.build_vehicle has no estimator option yet: the same arguments, plus that one
+            vehicle = ArduinoVehicle(
                 self.scheduler, params, fmt=options.fmt, data_rate=options.data_rate,
                 loss=options.loss, seed=options.seed,
                 failsafe_timeout_s=options.failsafe_timeout_s,
-                serial_garble=options.serial_garble, state12=scenario.state0, airborne=True)
+                serial_byte_error_rate=options.serial_garble, state12=scenario.state0,
+                airborne=True, estimator=options.estimator,
+                rate_cutoff_hz=options.rate_cutoff_hz)
+            self.vehicle = vehicle
+            if options.estimator != "truth":
+                vehicle.state_source.fix_listener = self.recorder.record_fix
             self.rig = SerialRig(self.scheduler, vehicle, lambda transport: SerialLink(
                 transport, self.autopilot.on_state_packets, fmt=options.fmt,
                 failsafe_timeout_s=options.failsafe_timeout_s,
@@ -93,7 +114,6 @@ class Flight:
             self.scheduler.add_world(self.plant)
             self.rig = IdealLinkVehicle(self.scheduler, self.plant,
                                         self.autopilot.on_state_packets, fmt=options.fmt)
-        self.recorder = FlightRecorder()
         # record after the cycle has run (higher priority number = later at the same µs)
         self.scheduler.every(params.rates.control_period_us, self._record, priority=20,
                              name="recorder")
@@ -101,8 +121,12 @@ class Flight:
     def _record(self, now_us: int) -> None:
         ref = self.loop.last_reference
         ref_pos = ref.pos_ned_m if ref is not None else self.scenario.target_ned_m
+        # the drone's report describes this very microsecond (its IMU ticks on the same grid)
+        est = (None if self.vehicle is None
+               else self.vehicle.state_source.read(now_us))
         self.recorder.record(now_us, self.plant.x[:12], ref_pos, self.rig.last_pwm_us,
-                             self.plant.cmd)
+                             self.plant.cmd, view_state12=self.autopilot.last_state,
+                             est_report=est)
 
     def run(self) -> FlightRecorder:
         self.scheduler.run_until(s_to_us(self.scenario.duration_s))
@@ -133,6 +157,8 @@ class Flight:
             "link_lost_events": health.lost_events,
             "pwm_age_cycles": drone["pwm_age_cycles"], "loop_overruns": drone["loop_overruns"],
         }, "latency_comp": opts.latency_comp}
+        if "estimator" in stats:
+            out["estimator_stats"] = stats["estimator"]
         if drone["failsafe_at_s"]:
             out["failsafe_at_s"] = drone["failsafe_at_s"][0]
         if drone["motors_off_at_s"]:
@@ -153,6 +179,8 @@ def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
         "preset": params.name,
         "scenario": scenario.name,
         "controller": options.controller,
+        "estimator": options.estimator,
+        **({"rate_cutoff_hz": options.rate_cutoff_hz} if options.estimator != "truth" else {}),
         "seed": options.seed,
         "duration_s": scenario.duration_s,
     }
