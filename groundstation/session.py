@@ -13,6 +13,8 @@ killed, in failsafe, or never armed), when the pilot quit (Esc) and settled, or 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from protocol.preset import VehicleParams
 from protocol.state_packets import StateSample
 from protocol.transport import ByteTransport
@@ -27,6 +29,10 @@ from .teleop.modes import Mode
 from .teleop.pilot import KeyResult, TeleopPilot
 from .teleop.reference import TeleopConfig
 from .teleop.script import KeyScript
+
+if TYPE_CHECKING:  # the logs and the timer are only passed in: no pymavlink import here
+    from .loop_timing import LoopTimer
+    from .telemetry.recorder import FlightRecorder
 
 
 class FlightSession:
@@ -43,11 +49,18 @@ class FlightSession:
         Keys to press (headless); None for an interactive session.
     duration_s : float, optional
         End the session this long after its first poll.
+    recorder : FlightRecorder, optional
+        Writes the flight's logs; :meth:`poll` hands it each poll's news.
+    timer : LoopTimer, optional
+        Told when each poll starts (the handler it times is wired into ``link``).
     """
 
     def __init__(self, link: SerialLink, autopilot: Autopilot, pilot: TeleopPilot,
-                 script: KeyScript | None = None, *, duration_s: float | None = None):
+                 script: KeyScript | None = None, *, duration_s: float | None = None,
+                 recorder: FlightRecorder | None = None, timer: LoopTimer | None = None):
         self.link = link
+        self.recorder = recorder
+        self.timer = timer
         self.autopilot = autopilot
         self.pilot = pilot
         self.script = script
@@ -67,6 +80,8 @@ class FlightSession:
     def poll(self, now_us: int) -> None:
         """Run everything due at ``now_us``: the link (and through it the autopilot), the
         LINK LOST notice, and the script's due key presses."""
+        if self.timer is not None:
+            self.timer.tick()
         if self.start_us is None:
             self.start_us = now_us
         self.now_us = now_us
@@ -77,6 +92,8 @@ class FlightSession:
         self._watch_sample()
         self._feed_script(now_us)
         self._check_done(now_us)
+        if self.recorder is not None:
+            self.recorder.record(self, now_us)
 
     def press(self, key: str, now_us: int) -> KeyResult:
         """A key press (interactive, or from the script); recorded for the result."""
@@ -197,18 +214,28 @@ def link_stats(h: LinkHealth, link: SerialLink) -> dict:
 def build_session(transport: ByteTransport, params: VehicleParams, *, fmt: str = "binary",
                   script: KeyScript | None = None, duration_s: float | None = None,
                   design: LqrDesign | None = None, config: TeleopConfig | None = None,
-                  track=None, predictor: StatePredictor | None = None) -> FlightSession:
+                  track=None, predictor: StatePredictor | None = None,
+                  recorder: FlightRecorder | None = None,
+                  timer: LoopTimer | None = None) -> FlightSession:
     """Assemble pilot, control loop, autopilot, link and session on one transport.
 
-    The one place both the real-time CLI and the lockstep embedded flight build a flight, so
+    The one place the real-time CLI, the TUI and the lockstep embedded flight build a flight, so
     they fly with the same parts.  ``design`` defaults to the preset's discrete LQR;
-    ``predictor`` adds latency compensation over the link's known delay.
+    ``predictor`` adds latency compensation over the link's known delay; ``recorder`` logs the
+    flight (tlog and serial traffic); ``timer`` measures the control loop's regularity.
     """
     pilot = TeleopPilot(config, track=track)
     loop = ControlLoop(params, design if design is not None else design_lqr(params),
                        predictor=predictor)
     autopilot = Autopilot(loop, pilot, fmt=fmt)
-    link = SerialLink(transport, autopilot.on_state_packets, fmt=fmt,
+    handler = autopilot.on_state_packets
+    if timer is not None:
+        handler = timer.wrap(handler)
+    if recorder is not None:
+        transport = recorder.tap(transport)
+        handler = recorder.capture(handler, autopilot, pilot)
+    link = SerialLink(transport, handler, fmt=fmt,
                       failsafe_timeout_s=pilot.config.failsafe_timeout_s,
                       expected_rate_hz=float(params.rates.mcu_hz))
-    return FlightSession(link, autopilot, pilot, script, duration_s=duration_s)
+    return FlightSession(link, autopilot, pilot, script, duration_s=duration_s,
+                         recorder=recorder, timer=timer)

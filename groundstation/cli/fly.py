@@ -8,6 +8,10 @@
   (``groundstation.sim.embedded.fly_headless``), in lockstep unless ``--realtime``.
 * without ``--headless``: the TUI (``groundstation.tui.app.run``).
 
+``--log FILE.tlog`` records the flight (MAVLink tlog plus the serial traffic log beside it,
+``FILE.serial.log``), flushed record by record; the TUI always records (default
+``runs/<time>.tlog``).  Real-time flights report their control-loop timing (``loop_timing``).
+
 The key script is parsed before anything is opened, so a bad ``--keys`` fails at once.
 """
 
@@ -41,8 +45,11 @@ def register(subparsers) -> None:
                     "on --serial. Keys (KTH thesis Table 7): W/S +-u, A/D -+v, E/Q +-yaw, "
                     "Space/C up/down, H hover, L land, R track, T arm and take off, "
                     "K kill (twice), Esc quit.")
-    p.add_argument("--serial", metavar="PORT|URL", default=None,
-                   help="a serial port, pty path, socket://HOST:PORT or loop://")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--serial", metavar="PORT|URL", default=None,
+                       help="a serial port, pty path, socket://HOST:PORT or loop://")
+    where.add_argument("--mavlink", metavar="URL", default=None,
+                       help="a MAVLink vehicle (not available yet: issue 6/7)")
     p.add_argument("--baud", type=_baud, default=115200, metavar="N",
                    help="serial line rate (default 115200)")
     add_preset_option(p)
@@ -52,6 +59,12 @@ def register(subparsers) -> None:
                    help="embedded vehicle only: the emulated link")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N",
                    help="embedded vehicle only: run seed")
+    p.add_argument("--loss", default=None, metavar="MODEL",
+                   help="embedded vehicle only: radio loss model (quadsim --loss), e.g. "
+                        "ge:p_good=0,p_bad=0.8,good_ms=2000,bad_ms=300")
+    p.add_argument("--log", metavar="FILE.tlog", default=None,
+                   help="record telemetry here (and FILE.serial.log beside it); the TUI "
+                        "records to runs/<time>.tlog by default")
     p.add_argument("--headless", action="store_true", help="no screen: fly --keys")
     p.add_argument("--keys", metavar="SCRIPT", default=None,
                    help='key script, e.g. "t,space*5,w*3,h,l,wait:2.5"')
@@ -73,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
 
     args.key_script = None if args.keys is None else parse_key_script(args.keys,
                                                                       args.key_interval)
+    if args.mavlink is not None:
+        raise ConfigError("MAVLink (Pixhawk-class) vehicles are not available yet (issue 6/7); "
+                          "fly the embedded drone (no option) or a ground MCU with --serial",
+                          key="--mavlink")
     if not args.headless:
         return _delegate("groundstation.tui.app", "run", args,
                          "the TUI is not available yet; use --headless --keys SCRIPT")
@@ -99,19 +116,30 @@ def fly_serial_headless(args: argparse.Namespace) -> int:
     from protocol.preset import load_preset
 
     from ..links.transports import open_serial
+    from ..loop_timing import LoopTimer
     from ..session import build_session
 
+    if args.loss is not None:
+        raise ConfigError("--loss sets the embedded drone's radio; a real link has its own",
+                          key="--loss")
     params = load_preset(args.preset)
-    transport = open_serial(args.serial, args.baud)
+    recorder = open_recorder(args.log)
+    timer = LoopTimer()
+    session = None
     try:
-        session = build_session(transport, params, fmt=args.fmt, script=args.key_script,
-                                duration_s=args.duration)
-        error = run_realtime(session, url=args.serial, peer_timeout_s=args.peer_timeout)
+        transport = open_serial(args.serial, args.baud)
+        try:
+            session = build_session(transport, params, fmt=args.fmt, script=args.key_script,
+                                    duration_s=args.duration, recorder=recorder, timer=timer)
+            error = run_realtime(session, url=args.serial, peer_timeout_s=args.peer_timeout)
+        finally:
+            transport.close()
     finally:
-        transport.close()
+        if recorder is not None:
+            recorder.close(session)
     result = session.result()
     result.update({"preset": params.name, "serial": args.serial, "baud": args.baud,
-                   "error": error})
+                   "error": error, "loop_timing": timer.summary(), "log": log_paths(recorder)})
     write_json(result, args.json)
     if args.json != "-":
         print(summary_line(result))
@@ -119,6 +147,21 @@ def fly_serial_headless(args: argparse.Namespace) -> int:
         print(f"quadgs: error: {error}", file=sys.stderr)
         return 2
     return 0
+
+
+def open_recorder(path: str | None):
+    """The flight's logs for ``--log PATH`` (None: no logs)."""
+    if path is None:
+        return None
+    from ..telemetry.recorder import FlightRecorder
+
+    return FlightRecorder(path)
+
+
+def log_paths(recorder) -> dict | None:
+    if recorder is None:
+        return None
+    return {"tlog": str(recorder.tlog_path), "traffic": str(recorder.traffic_path)}
 
 
 def run_realtime(session, *, url: str, peer_timeout_s: float = DEFAULT_PEER_TIMEOUT_S,

@@ -32,8 +32,9 @@ DEFAULT_LIMIT_S = 600.0
 
 def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", seed: int = 0,
                           script=None, duration_s: float | None = None, loss: str = "none",
-                          data_rate: str = "1M", latency_comp: bool = True):
-    """Scheduler, embedded vehicle (on the ground, disarmed) and a flight session wired up."""
+                          data_rate: str = "1M", latency_comp: bool = True, recorder=None):
+    """Scheduler, embedded vehicle (on the ground, disarmed) and a flight session wired up
+    (``recorder``: a :class:`~groundstation.telemetry.recorder.FlightRecorder` for its logs)."""
     if link not in ("ideal", "nrf24"):
         raise ConfigError(f"unknown link {link!r} (ideal or nrf24)", key="--link")
     scheduler = Scheduler()
@@ -53,7 +54,7 @@ def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", s
     def make_session(transport):
         holder["session"] = build_session(transport, params, fmt=fmt, script=script,
                                           duration_s=duration_s, design=design,
-                                          predictor=predictor)
+                                          predictor=predictor, recorder=recorder)
         return holder["session"]
 
     rig = SerialRig(scheduler, vehicle, make_session)
@@ -62,19 +63,29 @@ def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", s
 
 def fly_headless(args: argparse.Namespace) -> int:
     """``quadgs fly --headless`` against the embedded vehicle; prints/writes the result."""
+    from ..cli.fly import log_paths, open_recorder
+
     params = load_preset(args.preset)
-    scheduler, rig, session = build_embedded_flight(
-        params, link=args.link or "nrf24", fmt=args.fmt, seed=args.seed,
-        script=args.key_script, duration_s=args.duration)
-    pacer = WallPacer() if args.realtime else None
-    limit_us = round((args.duration or DEFAULT_LIMIT_S) * 1e6) + CHUNK_US
-    wall0 = time.perf_counter()
-    while not session.done and scheduler.now_us() < limit_us:
-        scheduler.run_until(scheduler.now_us() + CHUNK_US, pacer)
-    wall_s = time.perf_counter() - wall0
-    if not session.done:
-        session.stop("time limit")
+    recorder = open_recorder(getattr(args, "log", None))
+    session = None
+    try:
+        scheduler, rig, session = build_embedded_flight(
+            params, link=args.link or "nrf24", fmt=args.fmt, seed=args.seed,
+            script=args.key_script, duration_s=args.duration,
+            loss=getattr(args, "loss", None) or "none", recorder=recorder)
+        pacer = WallPacer() if args.realtime else None
+        limit_us = round((args.duration or DEFAULT_LIMIT_S) * 1e6) + CHUNK_US
+        wall0 = time.perf_counter()
+        while not session.done and scheduler.now_us() < limit_us:
+            scheduler.run_until(scheduler.now_us() + CHUNK_US, pacer)
+        wall_s = time.perf_counter() - wall0
+        if not session.done:
+            session.stop("time limit")
+    finally:
+        if recorder is not None:
+            recorder.close(session)
     result = session.result()
+    result["log"] = log_paths(recorder)
     sim_s = scheduler.now_us() / 1e6
     result.update({"preset": params.name, "vehicle": "embedded", "link_type": args.link or "nrf24",
                    "seed": args.seed, "sim_rtf": sim_s / wall_s if wall_s > 0 else None,

@@ -1,0 +1,154 @@
+"""The embedded simulated drone as a child process: ``quadsim --vehicle arduino --pty``.
+
+The TUI talks to it exactly as to hardware: through the pty whose path quadsim prints as the
+first line on stdout.  The child runs in its own session (so a terminal's Ctrl+C or hang-up does
+not reach it directly) and is always ended by us: :meth:`VehicleChild.stop` sends SIGTERM to its
+process group, waits, escalates to SIGKILL, and reaps it.  Every child still running is also
+stopped at interpreter exit (``atexit``).  Should this process die without any of that (SIGKILL),
+quadsim ends by itself when the pty's other end closes.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from protocol.errors import ConfigError
+
+START_TIMEOUT_S = 30.0
+STOP_TIMEOUT_S = 3.0
+
+_live: set[VehicleChild] = set()
+
+
+def quadsim_argv(*, preset: str = "kth", fmt: str = "binary", seed: int = 0,
+                 loss: str | None = None, extra: tuple[str, ...] = ()) -> list[str]:
+    """The command line of the child: this Python running ``firmware_sim.cli``."""
+    argv = [sys.executable, "-m", "firmware_sim.cli", "--vehicle", "arduino", "--pty",
+            "--preset", str(preset), "--format", fmt, "--seed", str(seed)]
+    if loss is not None:
+        argv += ["--loss", loss]
+    return argv + list(extra)
+
+
+class VehicleChild:
+    """A running quadsim child (use :meth:`start`).
+
+    Attributes
+    ----------
+    endpoint : str
+        The pty path to open.
+    proc : subprocess.Popen
+    stderr_path : Path or None
+        Where the child's stderr (its end-of-run summary) goes.
+    """
+
+    def __init__(self, proc: subprocess.Popen, endpoint: str, stderr_path: Path | None):
+        self.proc = proc
+        self.endpoint = endpoint
+        self.stderr_path = stderr_path
+        self.returncode: int | None = None
+
+    @classmethod
+    def start(cls, argv: list[str], *, stderr_path: str | os.PathLike | None = None,
+              timeout_s: float = START_TIMEOUT_S) -> VehicleChild:
+        """Start ``argv`` and wait for the endpoint line.
+
+        Raises
+        ------
+        ConfigError
+            The child exited or printed nothing within ``timeout_s`` (its stderr is quoted).
+        """
+        err_path = Path(stderr_path) if stderr_path is not None else None
+        if err_path is not None:
+            err_path.parent.mkdir(parents=True, exist_ok=True)
+            err = open(err_path, "w", encoding="utf-8")
+        else:
+            err = subprocess.DEVNULL
+        try:
+            proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                    stderr=err, start_new_session=True)
+        except OSError as exc:
+            raise ConfigError(f"cannot start the simulated vehicle: {exc.strerror or exc}",
+                              source=argv[0]) from None
+        finally:
+            if err is not subprocess.DEVNULL:
+                err.close()  # the child has its own copy
+        child = cls(proc, "", err_path)
+        _live.add(child)
+        try:
+            child.endpoint = child._first_line(timeout_s)
+        except BaseException:
+            child.stop()
+            raise
+        return child
+
+    def _first_line(self, timeout_s: float) -> str:
+        deadline = time.monotonic() + timeout_s
+        out = self.proc.stdout
+        line = b""
+        while not line.endswith(b"\n"):
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([out], [], [], max(0.0, left))
+            if not ready:
+                raise ConfigError(f"the simulated vehicle printed no endpoint within "
+                                  f"{timeout_s:g} s")
+            chunk = os.read(out.fileno(), 1)
+            if not chunk:
+                code = self.proc.wait()
+                raise ConfigError(f"the simulated vehicle exited ({code}): {self._stderr_tail()}")
+            line += chunk
+        return line.decode("utf-8", "replace").strip()
+
+    def _stderr_tail(self) -> str:
+        if self.stderr_path is None or not self.stderr_path.exists():
+            return "no message"
+        lines = self.stderr_path.read_text(encoding="utf-8", errors="replace").strip()
+        return lines.splitlines()[-1] if lines else "no message"
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int | None:
+        """End the child (SIGTERM to its group, then SIGKILL) and reap it; its exit status."""
+        _live.discard(self)
+        if self.returncode is not None:
+            return self.returncode
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                continue
+        self.returncode = self.proc.wait()
+        if self.proc.stdout is not None:
+            self.proc.stdout.close()
+        return self.returncode
+
+    def summary(self) -> str | None:
+        """The child's last stderr line (quadsim's end-of-run summary), if any."""
+        if self.stderr_path is None or not self.stderr_path.exists():
+            return None
+        text = self.stderr_path.read_text(encoding="utf-8", errors="replace").strip()
+        return text.splitlines()[-1] if text else None
+
+
+def stop_all() -> None:
+    """Stop every child still running (atexit, and the signal paths of the app)."""
+    for child in list(_live):
+        child.stop()
+
+
+atexit.register(stop_all)

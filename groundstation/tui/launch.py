@@ -1,0 +1,137 @@
+"""``quadgs fly`` (and plain ``quadgs``): the TUI flying the embedded drone or a serial port.
+
+By default the embedded simulated drone is started as a child process (``quadsim --vehicle
+arduino --pty``, :mod:`groundstation.tui.child`) and flown over its pty exactly as hardware would
+be; ``--serial PORT|URL`` flies a real ground MCU instead.  The flight session runs in its own
+thread on the wall clock (:class:`~groundstation.tui.backend.RealtimeBackend`); the app only
+draws and forwards keys.
+
+Every flight is recorded: ``--log FILE.tlog`` (default ``runs/<time>.tlog``), the serial
+traffic log beside it (``FILE.serial.log``) and, for the embedded drone, quadsim's own summary
+(``FILE.quadsim.log``).  However the app ends (Esc, Ctrl+C, a closed terminal, an exception) the
+control thread is stopped after cutting safely, the logs are closed and the child is reaped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from protocol.errors import ConfigError
+from protocol.preset import load_preset
+
+from ..cli.common import write_json
+from ..control.lqr import design_lqr
+from ..control.predictor import StatePredictor
+from ..links.transports import open_serial
+from ..loop_timing import LoopTimer, timing_line
+from ..session import build_session
+from ..telemetry.recorder import FlightRecorder, default_log_path
+from .backend import LinkCut, RealtimeBackend
+from .child import VehicleChild, quadsim_argv
+
+#: quadsim's default nRF24 data rate: what the latency compensation predicts over.
+EMBEDDED_DATA_RATE = "1M"
+#: The interpreter's thread switch interval while the TUI runs (Python's default is 5 ms): the
+#: control thread waiting for the GIL behind a redraw gets it back within about this long.
+SWITCH_INTERVAL_S = 0.001
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Refuse what the TUI cannot fly, before anything starts."""
+    if getattr(args, "mavlink", None):
+        raise ConfigError("MAVLink (Pixhawk-class) vehicles are not available yet (issue 6/7); "
+                          "fly the embedded drone (no option) or a ground MCU with --serial")
+    if args.link == "ideal":
+        raise ConfigError("the TUI flies the embedded drone over its emulated nRF24 link "
+                          "(quadsim); --link ideal is for --headless flights", key="--link")
+    if args.serial is not None and getattr(args, "loss", None):
+        raise ConfigError("--loss sets the embedded drone's radio; a real link has its own",
+                          key="--loss")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fly in the TUI; returns the exit status (2 when the link failed)."""
+    check_args(args)
+    params = load_preset(args.preset)
+    log_path = Path(args.log) if getattr(args, "log", None) else default_log_path()
+    design = design_lqr(params)
+    recorder = FlightRecorder(log_path)
+    child = transport = session = backend = None
+    try:
+        if args.serial is None:
+            child = VehicleChild.start(
+                quadsim_argv(preset=args.preset, fmt=args.fmt, seed=args.seed,
+                             loss=getattr(args, "loss", None)),
+                stderr_path=log_path.with_name(log_path.stem + ".quadsim.log"))
+            url, predictor = child.endpoint, _embedded_predictor(params, args.fmt, design)
+            label = f"embedded quadsim ({params.name}, nRF24 {EMBEDDED_DATA_RATE}) on {url}"
+        else:
+            url, predictor = args.serial, None
+            label = f"{url} @ {args.baud} baud"
+        transport = open_serial(url, args.baud)
+        cut, timer = LinkCut(transport), LoopTimer()
+        session = build_session(cut, params, fmt=args.fmt, script=args.key_script,
+                                duration_s=args.duration, design=design, predictor=predictor,
+                                recorder=recorder, timer=timer)
+        backend = RealtimeBackend(session, url=url, cut=cut, timer=timer,
+                                  peer_timeout_s=args.peer_timeout)
+        from .app import GroundStationApp
+
+        app = GroundStationApp(backend, vehicle_label=f"{label}  log {log_path}",
+                               handle_signals=True)
+        previous_switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
+        backend.start()
+        try:
+            app.run()
+        finally:
+            backend.close("interrupted")
+            sys.setswitchinterval(previous_switch)
+    finally:
+        if session is not None:
+            recorder.close(session)
+        else:
+            recorder.close()
+        if transport is not None:
+            transport.close()
+        if child is not None:
+            child.stop()
+    if backend.exception is not None:
+        raise backend.exception
+    result = session.result()
+    result.update({"preset": params.name, "serial": None if child else url,
+                   "vehicle": "embedded quadsim" if child else url, "error": backend.error,
+                   "loop_timing": timer.summary(),
+                   "log": {"tlog": str(log_path), "traffic": str(recorder.traffic_path),
+                           "quadsim": None if child is None else str(child.stderr_path)}})
+    _report(result, args, child)
+    return 2 if backend.error is not None else 0
+
+
+def _embedded_predictor(params, fmt: str, design) -> StatePredictor:
+    # the embedded drone's link is known exactly: compensate its ACK-payload delay, as the
+    # lockstep embedded flight does
+    from ..sim.rig import ack_payload_delay_s
+
+    return StatePredictor(design.model, ack_payload_delay_s(params, fmt, EMBEDDED_DATA_RATE))
+
+
+def _report(result: dict, args: argparse.Namespace, child: VehicleChild | None) -> None:
+    """The closing lines on the terminal (which may be gone after a hang-up)."""
+    from ..cli.fly import summary_line
+
+    try:
+        write_json(result, args.json)
+        if args.json != "-":
+            print(summary_line(result))
+            print(timing_line(result["loop_timing"]))
+            logs = result["log"]
+            print("log: " + ", ".join(v for v in logs.values() if v))
+            if child is not None and child.summary():
+                print(child.summary())
+        if result["error"]:
+            print(f"quadgs: error: {result['error']}", file=sys.stderr)
+    except OSError:
+        pass  # no terminal left to tell (SIGHUP): the logs have it all
