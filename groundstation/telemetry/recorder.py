@@ -20,7 +20,7 @@ import os
 import time
 from pathlib import Path
 
-from protocol.serial_frame import DROP_CAUSES, SerialFramer
+from protocol.serial_frame import DROP_CAUSES, MAX_ENCODED_LEN, SerialFramer
 
 from ..teleop.modes import Mode
 from .tlog import TelemetryLogger, TlogWriter
@@ -103,6 +103,7 @@ class FlightRecorder:
         self._rx_framer = SerialFramer()
         self._tx_framer = SerialFramer()
         self._rx_synced = False
+        self._rx_head = bytearray()
         self._drops_seen = dict.fromkeys(DROP_CAUSES, 0)
         self._cycles: list[tuple[int, object, tuple, object]] = []
         self._timeline_seen = self._keys_seen = 0
@@ -177,14 +178,7 @@ class FlightRecorder:
             data = bytes(self._rx)
             self._rx.clear()
             if not self._rx_synced:
-                # the tail of a frame already under way when we started listening: skip it,
-                # as the link does, rather than log it as a CRC error
-                idx = data.find(b"\x00")
-                if idx < 0:
-                    data = b""
-                else:
-                    self._rx_synced = True
-                    data = data[idx + 1:]
+                data = self._sync(data, now_us)
             self._rx_framer.feed(data)
             self._frames(self._rx_framer, "rx", now_us)
             self._drops(now_us)
@@ -192,6 +186,22 @@ class FlightRecorder:
             self._tx_framer.feed(bytes(self._tx))
             self._tx.clear()
             self._frames(self._tx_framer, "tx", now_us)
+
+    def _sync(self, data: bytes, now_us: int) -> bytes:
+        """Up to the first delimiter: a whole frame, or the tail of one already under way when
+        we started listening; the tail is skipped (as the link skips it), not a CRC error."""
+        idx = data.find(b"\x00")
+        if idx < 0:
+            self._rx_head += data
+            del self._rx_head[:-MAX_ENCODED_LEN]
+            return b""
+        head = bytes(self._rx_head) + data[:idx + 1]
+        self._rx_head.clear()
+        self._rx_synced = True
+        probe = SerialFramer()
+        probe.feed(head)
+        self._frames(probe, "rx", now_us)
+        return data[idx + 1:]
 
     def _frames(self, framer: SerialFramer, direction: str, now_us: int) -> None:
         while (frame := framer.next_frame()) is not None:

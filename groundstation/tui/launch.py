@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from protocol.errors import ConfigError
@@ -51,14 +52,52 @@ def check_args(args: argparse.Namespace) -> None:
                           key="--loss")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Fly in the TUI; returns the exit status (2 when the link failed)."""
+@dataclass
+class Flight:
+    """Everything one TUI flight holds; :meth:`close` releases it all, in a safe order."""
+
+    backend: RealtimeBackend
+    recorder: FlightRecorder
+    transport: object
+    child: VehicleChild | None
+    label: str
+    log_path: Path
+
+    @property
+    def session(self):
+        return self.backend.session
+
+    def close(self, reason: str = "stopped") -> None:
+        """Cut safely and stop the control thread, close the logs and the port, reap the
+        child (each step runs even if an earlier one fails)."""
+        try:
+            self.backend.close(reason)
+        finally:
+            try:
+                self.recorder.close(self.session)
+            finally:
+                try:
+                    self.transport.close()
+                finally:
+                    if self.child is not None:
+                        self.child.stop()
+
+
+def start_flight(args: argparse.Namespace) -> Flight:
+    """Start the vehicle (or open the port), build the session and its backend (not started).
+
+    Raises
+    ------
+    ConfigError
+        Bad options, a log that cannot be written, a vehicle that does not start, a port that
+        does not open (nothing is left running).
+    """
     check_args(args)
     params = load_preset(args.preset)
     log_path = Path(args.log) if getattr(args, "log", None) else default_log_path()
     design = design_lqr(params)
     recorder = FlightRecorder(log_path)
-    child = transport = session = backend = None
+    child = transport = None
     try:
         if args.serial is None:
             child = VehicleChild.start(
@@ -75,39 +114,53 @@ def run(args: argparse.Namespace) -> int:
         session = build_session(cut, params, fmt=args.fmt, script=args.key_script,
                                 duration_s=args.duration, design=design, predictor=predictor,
                                 recorder=recorder, timer=timer)
-        backend = RealtimeBackend(session, url=url, cut=cut, timer=timer,
-                                  peer_timeout_s=args.peer_timeout)
-        from .app import GroundStationApp
-
-        app = GroundStationApp(backend, vehicle_label=f"{label}  log {log_path}",
-                               handle_signals=True)
-        previous_switch = sys.getswitchinterval()
-        sys.setswitchinterval(SWITCH_INTERVAL_S)
-        backend.start()
-        try:
-            app.run()
-        finally:
-            backend.close("interrupted")
-            sys.setswitchinterval(previous_switch)
-    finally:
-        if session is not None:
-            recorder.close(session)
-        else:
-            recorder.close()
+    except BaseException:
+        recorder.close()
         if transport is not None:
             transport.close()
         if child is not None:
             child.stop()
+        raise
+    backend = RealtimeBackend(session, url=url, cut=cut, timer=timer,
+                              peer_timeout_s=args.peer_timeout)
+    return Flight(backend, recorder, transport, child, label, log_path)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fly in the TUI; returns the exit status (2 when the link failed)."""
+    from .app import GroundStationApp
+
+    flight = start_flight(args)
+    backend = flight.backend
+    app = GroundStationApp(backend, vehicle_label=f"{flight.label}  log {flight.log_path}",
+                           handle_signals=True)
+    previous_switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    try:
+        backend.start()
+        app.run()
+    finally:
+        sys.setswitchinterval(previous_switch)
+        flight.close("interrupted")
     if backend.exception is not None:
         raise backend.exception
-    result = session.result()
-    result.update({"preset": params.name, "serial": None if child else url,
-                   "vehicle": "embedded quadsim" if child else url, "error": backend.error,
-                   "loop_timing": timer.summary(),
-                   "log": {"tlog": str(log_path), "traffic": str(recorder.traffic_path),
-                           "quadsim": None if child is None else str(child.stderr_path)}})
-    _report(result, args, child)
+    result = flight_result(flight)
+    _report(result, args, flight.child)
     return 2 if backend.error is not None else 0
+
+
+def flight_result(flight: Flight) -> dict:
+    """The ``fly`` result (DESIGN.md §7) plus loop timing and where the logs are."""
+    child, session = flight.child, flight.session
+    result = session.result()
+    result.update({
+        "preset": session.autopilot.loop.params.name,
+        "serial": None if child else flight.backend.url,
+        "vehicle": "embedded quadsim" if child else flight.backend.url,
+        "error": flight.backend.error, "loop_timing": flight.backend.driver.timer.summary(),
+        "log": {"tlog": str(flight.log_path), "traffic": str(flight.recorder.traffic_path),
+                "quadsim": None if child is None else str(child.stderr_path)}})
+    return result
 
 
 def _embedded_predictor(params, fmt: str, design) -> StatePredictor:

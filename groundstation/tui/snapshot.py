@@ -108,6 +108,7 @@ class FlightWatch:
             return (t_us - start_us) / 1e6
 
         pilot = session.pilot
+        self._link(session, now_us, t_s)  # first: a link coming up precedes what it enables
         if pilot.last_message is not self._message_seen:
             # the pilot said something of its own (a mode entered on an event)
             self._message_seen = pilot.last_message
@@ -121,7 +122,6 @@ class FlightWatch:
             elif result.status == "confirm":
                 self.add(t_s(t_us), "key", result.message)
         self._keys_seen = len(session.keys)
-        self._link(session, now_us, t_s)
         self._track(session, now_us)
 
     def _link(self, session, now_us: int, t_s) -> None:
