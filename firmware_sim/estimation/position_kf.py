@@ -115,20 +115,24 @@ class PositionKf:
         self.last_gnss_t_us = None
 
     def translate(self, delta_pos_ned_m, delta_vel_ned_m_s=(0.0, 0.0, 0.0)) -> None:
-        """Move the estimate (and the replay log with it) by a known displacement and velocity
-        change, keeping its error and covariance.
+        """Move the estimate by a known displacement and velocity change, keeping its error and
+        covariance.
 
-        Only for starting a simulation in the air: the filter converged on the ground, and the
-        vehicle is put where the scenario begins as if it had flown there with the filter's
-        error unchanged.  A real filter never needs this.
+        The replay log moves along the same straight path (an entry ``dt`` ago by
+        ``delta_pos - delta_vel * dt``), a solution of the filter's dynamics with no input, so a
+        delayed fix replayed afterwards gives what a filter started moved would give.  Only for
+        starting a simulation in the air: the filter converged on the ground, and the vehicle
+        is put where the scenario begins as if it had flown there with the filter's error
+        unchanged.  A real filter never needs this.
         """
         self._require_started()
         dp = _finite(delta_pos_ned_m, 3, "displacement")
         dv = _finite(delta_vel_ned_m_s, 3, "velocity change")
-        states = {id(e.x_before): e.x_before for e in self._log if e.x_before is not None}
-        states[id(self._kf.x)] = self._kf.x         # by identity: shift each array once
-        for x in states.values():
-            x[0:3] += dp
+        states = {id(e.x_before): (e.x_before, e.t_before_us) for e in self._log
+                  if e.x_before is not None}
+        states[id(self._kf.x)] = (self._kf.x, self._t_us)   # by identity: shift each array once
+        for x, t_us in states.values():
+            x[0:3] += dp - dv * ((self._t_us - t_us) * 1e-6)
             x[3:6] += dv
 
     @property

@@ -58,10 +58,11 @@ WARMUP_S = 10.0
 WARMUP_ARM_S = 3.0
 
 #: The rate filter's cut-off on this vehicle, Hz.  The thesis's 10 Hz (at 100 Hz) lags the rate
-#: feedback by ~26 deg at the roll/pitch loop's crossover (3-4 Hz with the 40 ms motors and the
-#: link's one-cycle delay), more than the preset's LQR has (~12 deg): the loop goes unstable.  At
-#: 30 Hz the lag there is ~6 deg (see groundstation.estimation.loop_margins).  10 Hz remains
-#: selectable for the comparison.
+#: feedback by ~29 deg at the roll/pitch loop's crossover (3.5 Hz with the 40 ms motors and the
+#: link's one-cycle delay, predictor on), more than the preset's LQR has there (12 deg without
+#: any filter): phase margin -14 deg, the loop diverges in flight.  At 30 Hz the lag is ~6 deg and
+#: the margin +6 deg (``python -m groundstation.estimation.loop_margins``).  10 Hz stays
+#: selectable (``rate_cutoff_hz``) to show it.
 DEFAULT_RATE_CUTOFF_HZ = 30.0
 
 #: ``fix_listener(t_fix_us, fix_ned_m, true_pos_ned_m)``: every fix the armed filter is given,

@@ -34,10 +34,10 @@ def register(subparsers) -> None:
                    help="probability that a serial byte is replaced by garbage")
     p.add_argument("--no-latency-comp", dest="latency_comp", action="store_false",
                    help="do not predict the state over the ACK-payload delay")
-    p.add_argument("--estimator", choices=("truth", "kf", "kth-kf"), default=None,
+    p.add_argument("--estimator", choices=("truth", "kf", "kth-kf"), default="truth",
                    help="what the drone reports: the plant's true state, our Kalman filter or "
                         "the thesis's (BNO055 + BMP280 + GNSS); kf and kth-kf need --link nrf24 "
-                        "(default: kf with --link nrf24, truth with --link ideal)")
+                        "(default truth)")
     p.add_argument("--rate-cutoff", dest="rate_cutoff_hz", type=positive_float, default=None,
                    metavar="HZ", help="the estimator's Butterworth rate-filter cut-off "
                                       "(default 30; the thesis's 10 destabilises the loop)")
@@ -56,7 +56,6 @@ def run(args: argparse.Namespace) -> int:
     from ..sim.runner import SimOptions, run_scenario
 
     params = load_preset(args.preset)
-    estimator = args.estimator or ("kf" if args.link == "nrf24" else "truth")
     extra = {} if args.rate_cutoff_hz is None else {"rate_cutoff_hz": args.rate_cutoff_hz}
     options = SimOptions(scenario=args.scenario, duration_s=args.duration, seed=args.seed,
                          controller=args.controller, link=args.link, fmt=args.fmt,
@@ -65,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                          cut_link_at_s=args.cut_link_at,
                          failsafe_timeout_s=args.failsafe_timeout,
                          serial_garble=args.serial_garble, latency_comp=args.latency_comp,
-                         estimator=estimator, **extra)
+                         estimator=args.estimator, **extra)
     if args.link == "ideal" and (args.loss != "none" or args.cut_link_at is not None
                                  or args.serial_garble):
         from protocol.errors import ConfigError

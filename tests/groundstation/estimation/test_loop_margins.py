@@ -1,0 +1,74 @@
+"""The LQR loop broken at the roll-torque input: its margins as designed, with the drone's rate
+filter, with the link's one-cycle delay, and with the motors' lag."""
+
+import numpy as np
+import pytest
+
+from firmware_sim.estimation import RateFilter
+from groundstation.control.lqr import design_lqr
+from groundstation.estimation.loop_margins import (
+    LoopConfig,
+    broken_loop,
+    butterworth_rates,
+    loop_margins,
+    phase_lag_deg,
+)
+from protocol.preset import load_preset
+
+KTH = load_preset("kth")
+FS = KTH.rates.control_hz
+DT = 1.0 / FS
+
+
+@pytest.fixture(scope="module")
+def design():
+    return design_lqr(KTH)
+
+
+def test_the_ground_model_of_the_filter_is_the_firmware_filter():
+    fw = RateFilter(10.0, FS)
+    b, a = butterworth_rates(10.0, FS)
+    np.testing.assert_allclose(b, fw.b)
+    np.testing.assert_allclose(a, fw.a)
+    assert phase_lag_deg(b, a, 4.0, FS) == pytest.approx(fw.phase_lag_deg(4.0), abs=1e-9)
+
+
+def test_closing_the_broken_loop_gives_back_the_designed_closed_loop_poles(design):
+    for channel in range(4):
+        loop = broken_loop(design, channel)
+        poles = np.linalg.eigvals(loop.A - loop.B @ loop.C)
+        np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(design.poles),
+                                   atol=1e-9)
+
+
+def test_the_filter_costs_phase_margin_but_the_designed_loop_keeps_some(design):
+    plain = loop_margins(broken_loop(design, 1))
+    filt = butterworth_rates(10.0, FS)
+    with_filter = loop_margins(broken_loop(design, 1, LoopConfig(rate_filter=filt)))
+    linked = loop_margins(broken_loop(design, 1, LoopConfig(
+        rate_filter=filt, delay_cycles=1, predictor_delay_s=DT)))
+    assert 1.0 < plain.crossover_hz < 10.0
+    assert 0.0 < with_filter.phase_margin_deg < plain.phase_margin_deg - 20.0
+    assert 0.0 < linked.phase_margin_deg < plain.phase_margin_deg
+    assert plain.closed_loop_stable and with_filter.closed_loop_stable and linked.closed_loop_stable
+
+
+def test_with_the_40_ms_motors_the_thesis_filter_destabilises_the_flown_loop_and_30_hz_does_not(
+        design):
+    tau = KTH.motors.time_constant_s
+
+    def flown(cutoff_hz):
+        cfg = LoopConfig(rate_filter=None if cutoff_hz is None
+                         else butterworth_rates(cutoff_hz, FS),
+                         delay_cycles=1, predictor_delay_s=DT, motor_time_constant_s=tau)
+        return loop_margins(broken_loop(design, 1, cfg))
+
+    truth, thesis, ours = flown(None), flown(10.0), flown(30.0)
+    assert truth.closed_loop_stable and truth.phase_margin_deg > 5.0
+    assert not thesis.closed_loop_stable and thesis.phase_margin_deg < 0.0
+    assert ours.closed_loop_stable and 0.0 < ours.phase_margin_deg < truth.phase_margin_deg
+
+
+def test_a_delay_without_a_predictor_is_refused():
+    with pytest.raises(ValueError):
+        LoopConfig(predictor_delay_s=0.01)
