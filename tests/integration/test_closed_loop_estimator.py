@@ -68,3 +68,35 @@ def test_estimators_need_the_nrf24_link():
                           "--estimator", "kf"], capture_output=True, text=True)
     assert out.returncode == 2 and "needs --link nrf24" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_from_the_ground_it_arms_at_the_first_fix_takes_off_hovers_and_lands_on_the_estimate():
+    from firmware_sim.scheduler import Scheduler
+    from firmware_sim.vehicle import ArduinoVehicle
+    from groundstation.control.lqr import design_lqr
+    from groundstation.control.predictor import StatePredictor
+    from groundstation.session import build_session
+    from groundstation.sim.rig import SerialRig, ack_payload_delay_s
+    from groundstation.teleop.script import parse_key_script
+
+    sched = Scheduler()
+    vehicle = ArduinoVehicle(sched, KTH, estimator="kf", seed=3)
+    design = design_lqr(KTH)
+    predictor = StatePredictor(design.model, ack_payload_delay_s(KTH, "binary", "1M"))
+    made = {}
+
+    def make(transport):
+        made["s"] = build_session(transport, KTH, script=parse_key_script("t,space*5,h,l"),
+                                  design=design, predictor=predictor)
+        return made["s"]
+
+    SerialRig(sched, vehicle, make)
+    session = made["s"]
+    while not session.done and sched.now_us() < 40_000_000:
+        sched.run_until(sched.now_us() + 50_000)
+    r = session.result()
+    drone = vehicle.stats()["drone"]
+    assert r["final_mode"] == "LANDED"
+    assert drone["arm_refused"] > 0 and drone["armed_at_s"][0] >= 1.1   # no fix, no arming
+    assert 1.5 < r["max_alt_m"] < 3.0
+    assert drone["failsafe_events"] == 0
