@@ -15,6 +15,7 @@ A backend is anything with ``press(key) -> KeyResult``, ``snapshot() -> FlightSn
 from __future__ import annotations
 
 import asyncio
+import gc
 import signal
 
 from textual.app import App, ComposeResult
@@ -135,6 +136,9 @@ class GroundStationApp(App):
             loop = asyncio.get_running_loop()
             for sig in (signal.SIGHUP, signal.SIGTERM, signal.SIGINT):
                 loop.add_signal_handler(sig, self._on_signal, sig)
+            # the screen's widgets live as long as the app: out of the collector's way too
+            # (see groundstation.tui.launch.quiet_gc)
+            self.call_after_refresh(gc.freeze)
         self.refresh_panels()
 
     # ------------------------------------------------------------------ drawing

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from protocol.errors import ConfigError
 
-START_TIMEOUT_S = 30.0
+START_TIMEOUT_S = 60.0  # quadsim compiles its plant first when the numba cache is cold
 STOP_TIMEOUT_S = 3.0
 
 _live: set[VehicleChild] = set()

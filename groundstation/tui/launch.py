@@ -15,6 +15,7 @@ control thread is stopped after cutting safely, the logs are closed and the chil
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -136,17 +137,31 @@ def run(args: argparse.Namespace) -> int:
                            handle_signals=True)
     previous_switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+    quiet_gc()
     try:
         backend.start()
         app.run()
     finally:
         sys.setswitchinterval(previous_switch)
+        gc.unfreeze()
         flight.close("interrupted")
     if backend.exception is not None:
         raise backend.exception
     result = flight_result(flight)
     _report(result, args, flight.child)
     return 2 if backend.error is not None else 0
+
+
+def quiet_gc() -> None:
+    """Keep the garbage collector from stalling the control thread.
+
+    A full collection walks every object in the process with the GIL held: with textual's
+    widgets, numpy, scipy and pymavlink loaded that took up to 150 ms here, i.e. 15 missed
+    control cycles.  What exists now lives for the whole flight, so it is moved out of the
+    collector's sight (``gc.freeze``); the young generations still collect as usual.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def flight_result(flight: Flight) -> dict:

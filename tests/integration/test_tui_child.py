@@ -50,7 +50,7 @@ def test_tui_flies_the_child_cut_link_failsafe_rearm_and_quits_clean(tmp_path):
 
     async def main():
         async with app.run_test(size=(120, 36)) as pilot:
-            await wait_for(lambda: session.link.peer_seen, 10, pilot)
+            await wait_for(lambda: session.link.peer_seen, 30, pilot)
             await pilot.press("t")
             await wait_for(lambda: session.pilot.mode is Mode.HOVER, 8, pilot)
             sample = session.autopilot.last_sample

@@ -114,9 +114,10 @@ def test_quitting_leaves_no_child_and_a_complete_log(tmp_path, how):
     tlog = tmp_path / "f.tlog"
     term = Terminal([str(QUADGS), "fly", "--log", str(tlog)])
     try:
-        wait_until(lambda: children_of(term.pid), 20, "quadsim child")
+        wait_until(lambda: children_of(term.pid), 60, "quadsim child")
         (sim_pid,) = children_of(term.pid)
-        wait_until(lambda: tlog.exists() and tlog.stat().st_size > 2000, 20, "telemetry")
+        # (generous: a cold numba cache compiles the plant first)
+        wait_until(lambda: tlog.exists() and tlog.stat().st_size > 2000, 60, "telemetry")
         term.send(b"t")
         wait_until(lambda: "mode HOVER (takeoff_done)" in texts(tlog), 15, "hover")
         if how == "esc":
