@@ -27,13 +27,19 @@ def run(args: argparse.Namespace) -> int:
     from protocol.preset import load_preset
     from protocol.state_vector import STATE_NAMES
 
-    from ..control.linearise import controllability_rank, observability_rank, output_matrix
+    from ..control.linearise import (
+        controllability_rank,
+        hover_model,
+        observability_rank,
+        output_matrix,
+    )
     from ..control.lqr import design_lqr
 
     params = load_preset(args.preset)
     design = design_lqr(params, integral=args.controller == "lqr-i",
                         discrete=args.controller != "lqr-c", rate_hz=args.rate)
-    names = list(STATE_NAMES) + (["int_x", "int_y", "int_z"] if design.integral else [])
+    names = (list(STATE_NAMES) + ["fz_act", "tx_act", "ty_act", "tz_act"][
+        :design.model.n_actuator_states] + (["int_x", "int_y", "int_z"] if design.integral else []))
     poles_s = design.continuous_poles()
     result = {
         "preset": params.name,
@@ -47,9 +53,11 @@ def run(args: argparse.Namespace) -> int:
         "K": design.K.tolist(),
         "poles": [[float(z.real), float(z.imag)] for z in design.poles],
         "poles_s": [[float(s.real), float(s.imag)] for s in poles_s],
+        "actuator_tau_s": design.model.actuator_tau_s,
+        "model_states": design.model.n_states,
         "controllability_rank": controllability_rank(design.model),
         "observability_rank_xyz_yaw": observability_rank(
-            design.model, output_matrix(("x", "y", "z", "yaw"))),
+            hover_model(params), output_matrix(("x", "y", "z", "yaw"))),
     }
     if args.json != "-":
         print(format_design(result))
@@ -61,8 +69,11 @@ def format_design(r: dict) -> str:
     lines = [f"LQR design for preset {r['preset']} ({r['controller']}, "
              + (f"discrete, dt = {r['dt_s'] * 1e3:.1f} ms" if r["discrete"] else "continuous")
              + ")",
-             f"controllability rank {r['controllability_rank']}/12, observability rank from "
-             f"x, y, z, yaw {r['observability_rank_xyz_yaw']}/12", "",
+             f"controllability rank {r['controllability_rank']}/{r['model_states']}, "
+             f"observability rank from x, y, z, yaw {r['observability_rank_xyz_yaw']}/12"
+             + (f"; motor lag {r['actuator_tau_s'] * 1e3:.0f} ms modelled (states *_act: the "
+                "applied wrench, rebuilt from the commands sent)" if r["actuator_tau_s"] else ""),
+             "",
              "Q diag: " + "  ".join(f"{n}={q:g}" for n, q in zip(r["states"], r["Q_diag"],
                                                                 strict=True)),
              "R diag: " + "  ".join(f"{n}={v:g}" for n, v in zip(r["inputs"], r["R_diag"],

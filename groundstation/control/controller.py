@@ -42,6 +42,7 @@ class LqrController:
         self.params = params
         self.actuation = Actuation(params)
         self._k = design.K_state
+        self._k_act = design.K_act
         self._k_int = design.K_int
         self._int = np.zeros(3)
         self._limit = integrator_limit_m_s
@@ -65,10 +66,17 @@ class LqrController:
         return e
 
     def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
-               integrate: bool = True) -> np.ndarray:
-        """The wrench to command now, [fz_n, tau_x_nm, tau_y_nm, tau_z_nm]."""
+               integrate: bool = True, w_applied: np.ndarray | None = None) -> np.ndarray:
+        """The wrench to command now, [fz_n, tau_x_nm, tau_y_nm, tau_z_nm].
+
+        ``w_applied`` is the wrench the motors are producing (the design's actuator states,
+        reconstructed by the caller from the commands it sent); a design without actuator
+        states ignores it.
+        """
         e = self.error(x, ref)
         u = ref.u - self._k @ e
+        if self._k_act is not None:
+            u = u - self._k_act @ ((ref.u if w_applied is None else w_applied) - ref.u)
         if self._k_int is not None:
             world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,
@@ -81,10 +89,10 @@ class LqrController:
         return u
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
-            integrate: bool = True) -> np.ndarray:
+            integrate: bool = True, w_applied: np.ndarray | None = None) -> np.ndarray:
         """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated."""
         pwm, self.saturated = self.actuation.pwm_from_wrench(
-            self.wrench(x, ref, dt_s, integrate=integrate))
+            self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
         return pwm
 
     @property

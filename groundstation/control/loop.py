@@ -8,6 +8,7 @@ from protocol.preset import VehicleParams
 from protocol.pwm import PwmCommand
 from protocol.state_packets import StateSample
 
+from .actuators import ActuatorModel
 from .controller import LqrController
 from .lqr import LqrDesign
 from .predictor import StatePredictor
@@ -37,15 +38,22 @@ class ControlLoop:
     predictor : StatePredictor, optional
         Latency compensation: the gain acts on the state predicted at the moment the answer
         takes effect, given the command the drone flies meanwhile (the previous one).
+    command_delay_cycles : int
+        Cycles between an answer and its taking effect: 1 on the ACK-payload link (the answer
+        rides on the next packet's ACK), 0 on the ideal link.
     """
 
     def __init__(self, params: VehicleParams, design: LqrDesign, *,
-                 predictor: StatePredictor | None = None):
+                 predictor: StatePredictor | None = None, command_delay_cycles: int = 1):
         self.params = params
         self.controller = LqrController(design, params)
         self.predictor = predictor
         self.dt_s = 1.0 / params.rates.control_hz
-        self.off_pwm = tuple(self.controller.actuation.motors_off_pwm().tolist())
+        act = self.controller.actuation
+        self.off_pwm = tuple(act.motors_off_pwm().tolist())
+        self._off_wrench = act.wrench_from_command(act.command_from_pwm(self.off_pwm))
+        self.actuators = ActuatorModel(act.hover_wrench, tau_s=design.model.actuator_tau_s,
+                                       dt_s=self.dt_s, delay_cycles=command_delay_cycles)
         self.last_reference: Reference | None = None
         self.last_pwm_us: tuple[int, ...] = self.off_pwm
         self._last_setpoint: FlatPoint | None = None
@@ -62,12 +70,16 @@ class ControlLoop:
         """The PWM answer to state ``x``; ``setpoint`` None means motors off (and a reset)."""
         if setpoint is None:
             self.controller.reset()
+            self.actuators.reset(self._off_wrench)
             self.last_pwm_us = self.off_pwm
-        else:
-            if self.predictor is not None:
-                act = self.controller.actuation
-                flying = act.wrench_from_command(act.command_from_pwm(self.last_pwm_us))
-                x = self.predictor.predict(x, flying)
-            pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s)
-            self.last_pwm_us = tuple(pwm.tolist())
+            return PwmCommand(seq=seq, pwm_us=self.off_pwm, command=command)
+        applied = self.actuators.applied
+        if self.predictor is not None:
+            x, applied = self.predictor.predict(x, self.actuators.in_effect(), applied)
+        pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s,
+                                  w_applied=applied)
+        self.last_pwm_us = tuple(pwm.tolist())
+        act = self.controller.actuation
+        # the wrench the ESCs will realise from these pulses (after saturation and rounding)
+        self.actuators.advance(act.wrench_from_command(act.command_from_pwm(self.last_pwm_us)))
         return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)

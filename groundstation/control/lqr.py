@@ -17,7 +17,7 @@ from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 from protocol.state_vector import N_STATES, X, Y, Z
 
-from .linearise import LinearModel, controllability_rank, hover_model, output_matrix
+from .linearise import LinearModel, actuated_model, controllability_rank, hover_model, output_matrix
 
 #: Outputs the reference input tracks (Nx/Nu): position and heading.
 TRACKED_OUTPUTS = ("x", "y", "z", "yaw")
@@ -29,9 +29,9 @@ class LqrDesign:
 
     Attributes
     ----------
-    K : ndarray (4, 12) or (4, 15)
-        State feedback; with integral action the last three columns act on the integrated
-        x, y, z errors.
+    K : ndarray (4, n)
+        State feedback on [the 12 states, the applied wrench (4, when the preset has actuator
+        lag), the integrated x, y, z errors (3, with integral action)].
     Q, R : ndarray
         The weights used.
     poles : ndarray
@@ -41,7 +41,8 @@ class LqrDesign:
         Sample time of a discrete design.
     integral : bool
     model : LinearModel
-        The continuous hover model designed on.
+        The continuous hover model designed on (with actuator states when the preset has an
+        actuator lag).
     Nx, Nu : ndarray
         Reference-input matrices for ``TRACKED_OUTPUTS`` (12 x 4 and 4 x 4).
     """
@@ -63,9 +64,15 @@ class LqrDesign:
         return self.K[:, :N_STATES]
 
     @property
+    def K_act(self) -> np.ndarray | None:
+        """The gain on the applied wrench (actuator states), or None."""
+        n_act = self.model.n_actuator_states
+        return self.K[:, N_STATES:N_STATES + n_act] if n_act else None
+
+    @property
     def K_int(self) -> np.ndarray | None:
         """The gain on the integrated position error, or None."""
-        return self.K[:, N_STATES:] if self.integral else None
+        return self.K[:, self.model.n_states:] if self.integral else None
 
     def continuous_poles(self) -> np.ndarray:
         """Closed-loop poles in the s-plane (mapped back from z for a discrete design)."""
@@ -76,7 +83,7 @@ class LqrDesign:
 
 def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=None,
                integral: bool = False, discrete: bool = True,
-               rate_hz: float | None = None) -> LqrDesign:
+               rate_hz: float | None = None, model_actuators: bool = True) -> LqrDesign:
     """Design an LQR for ``params`` about hover.
 
     Parameters
@@ -90,47 +97,61 @@ def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=No
         Discretise (zero-order hold) at ``rate_hz`` and use ``dlqr``; otherwise ``lqr``.
     rate_hz : float, optional
         Loop rate; the preset's ``rates.control_hz`` by default.
+    model_actuators : bool
+        Design on the model with the preset's actuator lag (default); False designs on the
+        12-state model alone, as the source reports do (kept for comparison: on the flown kth
+        loop it leaves a fraction of the phase margin, see ``loop_margins``).
     """
-    model = hover_model(params)
-    if controllability_rank(model) < N_STATES:
+    model = actuated_model(params) if model_actuators else hover_model(params)
+    if controllability_rank(model) < model.n_states:
         raise ConfigError("hover model is not controllable", source=params.source)
     q = np.diag(np.asarray(q_diag if q_diag is not None else params.control.q_diag, float))
     r = np.diag(np.asarray(r_diag if r_diag is not None else params.control.r_diag, float))
     q_int = np.diag(np.asarray(q_int_diag if q_int_diag is not None
                                else params.control.q_int_diag, float))
     _check_weights(q, r, q_int, params)
+    # the actuator states carry no cost of their own: the inputs' cost is R
+    q = np.pad(q, (0, model.n_actuator_states))
     dt_s = 1.0 / (rate_hz or params.rates.control_hz) if discrete else None
     a, b = model.A, model.B
     if discrete:
-        sysd = control.c2d(control.ss(a, b, np.eye(N_STATES), np.zeros((N_STATES, 4))), dt_s,
-                           method="zoh")
-        a, b = np.asarray(sysd.A), np.asarray(sysd.B)
+        a, b = _zoh(a, b, dt_s)
     if integral:
         a, b, q = _augment(a, b, q, q_int, dt_s)
     if discrete:
         k, _s, poles = control.dlqr(a, b, q, r)
     else:
         k, _s, poles = control.lqr(a, b, q, r)
-    nx, nu = reference_input(a[:N_STATES, :N_STATES], b[:N_STATES], discrete)
+    base = hover_model(params)
+    a12, b12 = _zoh(base.A, base.B, dt_s) if discrete else (base.A, base.B)
+    nx, nu = reference_input(a12, b12, discrete)
     return LqrDesign(K=np.asarray(k), Q=q, R=r, poles=np.asarray(poles), discrete=discrete,
                      dt_s=dt_s, integral=integral, model=model, Nx=nx, Nu=nu)
 
 
+def _zoh(a, b, dt_s):
+    n = a.shape[0]
+    sysd = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, b.shape[1]))), dt_s,
+                       method="zoh")
+    return np.asarray(sysd.A), np.asarray(sysd.B)
+
+
 def _augment(a, b, q, q_int, dt_s):
     """Append the integrated x, y, z error to the state (continuous or forward Euler)."""
-    c_pos = np.zeros((3, N_STATES))
+    n = a.shape[0]
+    c_pos = np.zeros((3, n))
     c_pos[0, X] = c_pos[1, Y] = c_pos[2, Z] = 1.0
-    a_aug = np.zeros((N_STATES + 3, N_STATES + 3))
-    a_aug[:N_STATES, :N_STATES] = a
+    a_aug = np.zeros((n + 3, n + 3))
+    a_aug[:n, :n] = a
     if dt_s is None:
-        a_aug[N_STATES:, :N_STATES] = c_pos
+        a_aug[n:, :n] = c_pos
     else:
-        a_aug[N_STATES:, :N_STATES] = dt_s * c_pos
-        a_aug[N_STATES:, N_STATES:] = np.eye(3)
+        a_aug[n:, :n] = dt_s * c_pos
+        a_aug[n:, n:] = np.eye(3)
     b_aug = np.vstack([b, np.zeros((3, b.shape[1]))])
     q_aug = np.zeros_like(a_aug)
-    q_aug[:N_STATES, :N_STATES] = q
-    q_aug[N_STATES:, N_STATES:] = q_int
+    q_aug[:n, :n] = q
+    q_aug[n:, n:] = q_int
     return a_aug, b_aug, q_aug
 
 

@@ -3,9 +3,9 @@
 A state sampled by the drone at t is answered by a PWM that the drone applies only on the ACK of
 its next packet 'L', one MCU period (plus one write) later; until then it flies on the previous
 command.  Feeding the LQR the state *predicted at the moment its answer takes effect* removes most
-of the phase lag this delay costs.  The prediction uses the hover model (ZOH-discretised over the
-delay) in the heading frame, the same frame the controller works in, with the wrench the drone is
-actually flying (the previous command).
+of the phase lag this delay costs.  The prediction uses the design's linear model (hover, and the
+actuator lag when the design has it), ZOH-discretised over the delay, in the heading frame the
+controller works in, driven by the command the drone is actually flying.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from .linearise import LinearModel
 
 
 class StatePredictor:
-    """x(t + delay) from x(t) and the wrench applied during the delay.
+    """x(t + delay) from x(t), the applied wrench and the command in effect meanwhile.
 
     Parameters
     ----------
     model : LinearModel
-        The continuous hover model.
+        The continuous model the LQR was designed on (12 states, or 16 with actuator states).
     delay_s : float
         How long after sampling the new command takes effect, s.
     """
@@ -34,27 +34,37 @@ class StatePredictor:
     def __init__(self, model: LinearModel, delay_s: float):
         self.delay_s = float(delay_s)
         self.u_eq = model.u_eq
+        self.n_act = model.n_actuator_states
+        n = model.n_states
         if self.delay_s <= 0.0:
-            self._a = np.eye(N_STATES)
-            self._b = np.zeros((N_STATES, 4))
+            self._a, self._b = np.eye(n), np.zeros((n, 4))
         else:
-            sysd = control.c2d(control.ss(model.A, model.B, np.eye(N_STATES),
-                                          np.zeros((N_STATES, 4))), self.delay_s, method="zoh")
+            sysd = control.c2d(control.ss(model.A, model.B, np.eye(n), np.zeros((n, 4))),
+                               self.delay_s, method="zoh")
             self._a, self._b = np.asarray(sysd.A), np.asarray(sysd.B)
 
-    def predict(self, x: np.ndarray, wrench_applied: np.ndarray) -> np.ndarray:
-        """The state ``delay_s`` after ``x`` under ``wrench_applied``."""
-        if self.delay_s <= 0.0:
-            return np.asarray(x, float)
+    def predict(self, x: np.ndarray, command_in_effect: np.ndarray,
+                applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(state, applied wrench) ``delay_s`` after now.
+
+        ``command_in_effect`` drives the prediction; ``applied`` (the actuator states now) is
+        needed only when the model has actuator states.
+        """
         x = np.asarray(x, float)
+        cmd = np.asarray(command_in_effect, float)
+        if self.delay_s <= 0.0:
+            return x, cmd if applied is None else np.asarray(applied, float)
         yaw = float(x[YAW])
         c, s = math.cos(yaw), math.sin(yaw)
         local = x.copy()
         # heading frame: x, y along the current heading, yaw measured from it
         local[X], local[Y] = c * x[X] + s * x[Y], -s * x[X] + c * x[Y]
         local[YAW] = 0.0
-        ahead = self._a @ local + self._b @ (np.asarray(wrench_applied, float) - self.u_eq)
-        out = ahead.copy()
+        if self.n_act:
+            local = np.concatenate([local, np.asarray(applied, float) - self.u_eq])
+        ahead = self._a @ local + self._b @ (cmd - self.u_eq)
+        out = ahead[:N_STATES].copy()
         out[X], out[Y] = c * ahead[X] - s * ahead[Y], s * ahead[X] + c * ahead[Y]
         out[YAW] = yaw + ahead[YAW]
-        return out
+        w_ahead = ahead[N_STATES:] + self.u_eq if self.n_act else cmd
+        return out, w_ahead

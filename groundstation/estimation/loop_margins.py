@@ -1,14 +1,16 @@
 """Stability margins of the LQR loop broken at one plant input, with what the drone adds to it.
 
-The LQR is designed on the 12-state hover model as if the whole state reached it at once.  The
-flown loop differs in three ways, each of which costs phase at the loop's crossover:
+The LQR is designed on the hover model (with the actuator lag as four more states when the
+preset has one; the ground station then reconstructs them from the commands it sent) as if the
+whole state reached it at once.  The flown loop differs in three ways, each of which costs phase
+at the loop's crossover:
 
 - the drone's 2nd-order Butterworth on p, q, r (KTH §12.2; direct form, state per axis);
 - the link: the answer to the state sampled at cycle k is applied at cycle k+1 (one-cycle delay,
   :func:`groundstation.sim.rig.ack_payload_delay_s`), optionally with the ground station's
   latency compensation (the state predicted over the delay with the command being flown);
-- the motors' first-order lag (the preset's ``motors.time_constant_s``), which the design model
-  leaves out.
+- the motors' first-order lag (the preset's ``motors.time_constant_s``): in the design when the
+  design has actuator states, otherwise unmodelled.
 
 :func:`broken_loop` builds the discrete loop transfer at the loop rate as one state-space model:
 the loop is cut at plant input ``channel`` (0 fz, 1 tau_x, 2 tau_y, 3 tau_z), the other three
@@ -102,35 +104,51 @@ class LoopMargins:
     spectral_radius: float
 
 
+def _zoh(a, b, dt_s):
+    sysd = control.c2d(control.ss(a, b, np.eye(a.shape[0]), 0), dt_s, method="zoh")
+    return np.asarray(sysd.A), np.asarray(sysd.B)
+
+
+def _hover_part(design: LqrDesign) -> tuple[np.ndarray, np.ndarray]:
+    """The 12-state rigid body (A, B from applied wrench) inside the design's model."""
+    model = design.model
+    if model.n_actuator_states:
+        return model.A[:N_STATES, :N_STATES], model.A[:N_STATES, N_STATES:]
+    return model.A, model.B
+
+
 def _discrete_plant(design: LqrDesign, dt_s: float, tau_s: float):
     """ZOH model at the loop rate; with a motor lag the wrench becomes 4 extra states."""
-    a, b = design.model.A, design.model.B
+    a, b = _hover_part(design)
     if tau_s > 0.0:
         n, m = a.shape[0], b.shape[1]
         a_aug = np.zeros((n + m, n + m))
         a_aug[:n, :n], a_aug[:n, n:], a_aug[n:, n:] = a, b, -np.eye(m) / tau_s
         b_aug = np.vstack([np.zeros((n, m)), np.eye(m) / tau_s])
         a, b = a_aug, b_aug
-    sysd = control.c2d(control.ss(a, b, np.eye(a.shape[0]), 0), dt_s, method="zoh")
-    return np.asarray(sysd.A), np.asarray(sysd.B)
+    return _zoh(a, b, dt_s)
 
 
 def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None = None, *,
                 dt_s: float | None = None) -> control.StateSpace:
     """The loop transfer ``L(z)`` cut at plant input ``channel`` (module docstring).
 
-    State: plant (12, +4 with a motor lag), filter (2 per rate), delayed command (4).
+    State: plant (12, +4 with a motor lag), filter (2 per rate), the ground station's actuator
+    model (4, when the design has actuator states: it runs on the commands the ground station
+    computed, so it does not see the cut), delayed command (4).
     """
     cfg = config or LoopConfig()
     dt_s = dt_s or design.dt_s
     if not dt_s:
         raise ValueError("a continuous design needs the loop's dt_s")
     a, b = _discrete_plant(design, dt_s, cfg.motor_time_constant_s)
-    k = design.K_state
+    k_x, k_w = design.K_state, design.K_act
     nx = a.shape[0]
     nf = 2 * len(_RATES) if cfg.rate_filter is not None else 0
+    nw = 4 if k_w is not None else 0
     nd = 4 if cfg.delay_cycles else 0
-    n = nx + nf + nd
+    iw, idl = nx + nf, nx + nf + nw
+    n = idl + nd
     # the state the gain sees: x with p, q, r replaced by the filter outputs, as rows over X
     seen = np.zeros((N_STATES, n))
     seen[:, :N_STATES] = np.eye(N_STATES)
@@ -142,19 +160,19 @@ def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None =
             seen[i, :] = 0.0
             seen[i, i], seen[i, s1] = b0, 1.0        # y = b0 x + s1 (direct form II transposed)
             filt_rows[i] = (s1, b1, b2, a1, a2)
-    a_pred, b_pred = np.eye(N_STATES), np.zeros((N_STATES, 4))
+    w_rows = np.zeros((nw, n))
+    w_rows[:, iw:iw + nw] = np.eye(nw)
+    d_rows = np.zeros((nd, n))
+    d_rows[:, idl:] = np.eye(nd)
+    # what the gain acts on: [x seen; w model], predicted over the delay if asked
+    acted = np.vstack([seen, w_rows])
     if cfg.predictor_delay_s:
-        sp = control.c2d(control.ss(design.model.A, design.model.B, np.eye(N_STATES), 0),
-                         cfg.predictor_delay_s, method="zoh")
-        a_pred, b_pred = np.asarray(sp.A), np.asarray(sp.B)
-    ctrl = -k @ a_pred @ seen                        # controller output, rows over X
-    if nd and cfg.predictor_delay_s:
-        ctrl[:, nx + nf:] -= k @ b_pred              # ... predicted with the command in flight
-    applied = np.zeros((4, n))
-    if nd:
-        applied[:, nx + nf:] = np.eye(4)
-    else:
-        applied[:] = ctrl
+        a_m, b_m = design.model.A, design.model.B
+        a_p, b_p = _zoh(a_m, b_m, cfg.predictor_delay_s)
+        acted = a_p @ acted + b_p @ d_rows          # driven by the command in flight
+    k_all = np.hstack([k_x, k_w]) if nw else k_x
+    ctrl = -k_all @ acted                            # controller output, rows over X
+    applied = d_rows.copy() if nd else ctrl.copy()
     applied[channel, :] = 0.0                        # the cut: input j is the test signal
     big_a = np.zeros((n, n))
     big_a[:nx, :nx] = a
@@ -167,10 +185,15 @@ def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None =
         big_a[s1] = b1 * x_row - a1 * seen[i]
         big_a[s1, s1 + 1] += 1.0
         big_a[s1 + 1] = b2 * x_row - a2 * seen[i]
+    if nw:
+        # the ground station's first-order actuator model, fed the command it believes acts
+        alpha = math.exp(-dt_s / design.model.actuator_tau_s)
+        acting = d_rows if nd else ctrl
+        big_a[iw:iw + nw] = alpha * w_rows + (1.0 - alpha) * acting
     if nd:
-        big_a[nx + nf:] = ctrl
+        big_a[idl:] = ctrl
         out = np.zeros((1, n))
-        out[0, nx + nf + channel] = 1.0
+        out[0, idl + channel] = 1.0
     else:
         out = ctrl[[channel]]
     return control.ss(big_a, big_b, -out, 0, dt_s)
@@ -198,11 +221,11 @@ def loop_margins(loop: control.StateSpace, n_points: int = 4000) -> LoopMargins:
 
 def margin_table(params, *, channel: int = 1, cutoff_hz: float = 10.0,
                  predictor_delay_s: float | None = None) -> list[tuple[str, LoopMargins]]:
-    """The comparison of the report: designed loop, + filter, + delay (+ predictor), each
-    without and with the preset's motor lag."""
+    """The comparison of the report, on the flown plant (with the preset's motor lag): the
+    loop as designed, + filter, + delay (+ predictor); for the design that models the motor
+    lag (the default) and for the 12-state design that does not."""
     from ..control.lqr import design_lqr
 
-    design = design_lqr(params)
     fs = params.rates.control_hz
     filt = butterworth_rates(cutoff_hz, fs)
     pred = predictor_delay_s or 1.0 / fs
@@ -215,11 +238,15 @@ def margin_table(params, *, channel: int = 1, cutoff_hz: float = 10.0,
              ("+ filter + delay + predictor",
               LoopConfig(rate_filter=filt, delay_cycles=1, predictor_delay_s=pred))]
     rows = []
-    for lag in (0.0, tau):
+    for modelled in (True, False):
+        design = design_lqr(params, model_actuators=modelled)
+        kind = "lag in design" if modelled and design.K_act is not None else "12-state design"
         for name, cfg in cases:
-            cfg = LoopConfig(cfg.rate_filter, cfg.delay_cycles, cfg.predictor_delay_s, lag)
-            label = name + (f", motors {lag * 1e3:.0f} ms" if lag else "")
+            cfg = LoopConfig(cfg.rate_filter, cfg.delay_cycles, cfg.predictor_delay_s, tau)
+            label = f"{kind}: {name}" + (f", motors {tau * 1e3:.0f} ms" if tau else "")
             rows.append((label, loop_margins(broken_loop(design, channel, cfg))))
+        if design.K_act is None and modelled:
+            break  # no actuator lag: both designs are the same
     return rows
 
 
@@ -240,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         for label, m in margin_table(params, channel=args.channel, cutoff_hz=fc):
             lag = phase_lag_deg(*butterworth_rates(fc, fs), m.crossover_hz, fs) \
                 if math.isfinite(m.crossover_hz) else math.nan
-            print(f"  {label:44s} PM {m.phase_margin_deg:7.2f} deg at {m.crossover_hz:5.2f} Hz"
+            print(f"  {label:60s} PM {m.phase_margin_deg:7.2f} deg at {m.crossover_hz:5.2f} Hz"
                   f"  GM {m.gain_margin:6.2f}  filter lag there {lag:5.1f} deg  "
                   f"{'stable' if m.closed_loop_stable else 'UNSTABLE'}")
     return 0

@@ -85,7 +85,8 @@ class Flight:
         if options.link == "nrf24" and options.latency_comp:
             predictor = StatePredictor(design.model, ack_payload_delay_s(
                 params, options.fmt, options.data_rate))
-        self.loop = ControlLoop(params, design, predictor=predictor)
+        self.loop = ControlLoop(params, design, predictor=predictor,
+                                command_delay_cycles=1 if options.link == "nrf24" else 0)
         self.autopilot = Autopilot(self.loop, TrajectoryPilot(scenario.trajectory),
                                    fmt=options.fmt)
         self.vehicle: ArduinoVehicle | None = None

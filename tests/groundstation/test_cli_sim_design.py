@@ -60,5 +60,6 @@ def test_design_prints_gain_poles_and_weights(capsys):
 def test_design_json_is_stable_poles_inside_unit_circle(capsys):
     assert main(["design", "--controller", "lqr-i", "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert len(d["K"]) == 4 and len(d["K"][0]) == 15
+    # kth: 12 states, the 4 applied-wrench (motor lag) states, 3 integrators
+    assert len(d["K"]) == 4 and len(d["K"][0]) == 19 == len(d["states"])
     assert max((re**2 + im**2) ** 0.5 for re, im in d["poles"]) < 1.0

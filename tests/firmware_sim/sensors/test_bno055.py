@@ -58,8 +58,11 @@ def test_to_frd_recovers_the_truth_within_the_datasheet_lsb(roll, pitch, yaw, ra
     err = [wrap_pi(a - b) for a, b in zip(frd.euler_rad, (roll, pitch, yaw), strict=True)]
     assert max(abs(e) for e in err) <= half_lsb_rad
     assert np.allclose(frd.rates_frd_rad_s, rates, atol=math.radians(1 / 32) + 1e-9)
-    # Linear acceleration in FRD is R^T a; rotating it back gives the NED acceleration.
-    assert np.allclose(frd.accel_ned_m_s2(), accel, atol=0.005 * math.sqrt(3) + 0.01)
+    # Linear acceleration in FRD is R^T a; rotating it back gives the NED acceleration, up to
+    # the acceleration's own LSB and the rotation error of three quantised angles (each at most
+    # half an LSB; near pitch +-90 deg roll and yaw errors add rather than cancel)
+    tol = 0.005 * math.sqrt(3) + np.linalg.norm(accel) * 3 * half_lsb_rad
+    assert np.allclose(frd.accel_ned_m_s2(), accel, atol=tol)
 
 
 def test_outputs_are_quantised_to_the_register_lsb(make_truth):

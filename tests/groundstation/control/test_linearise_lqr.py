@@ -72,7 +72,8 @@ def test_discrete_lqr_is_stable_and_matches_scipy_dare(name):
     assert np.abs(design.poles).max() < 1.0
     # independent reference: solve the DARE with scipy and form K = (R + B'PB)^-1 B'PA
     from control import c2d, ss
-    sysd = c2d(ss(design.model.A, design.model.B, np.eye(12), np.zeros((12, 4))), design.dt_s)
+    n = design.model.n_states  # 16 with the actuator lag
+    sysd = c2d(ss(design.model.A, design.model.B, np.eye(n), np.zeros((n, 4))), design.dt_s)
     a, b = np.asarray(sysd.A), np.asarray(sysd.B)
     p = scipy.linalg.solve_discrete_are(a, b, design.Q, design.R)
     k = np.linalg.solve(design.R + b.T @ p @ b, b.T @ p @ a)
@@ -99,12 +100,43 @@ def test_integral_design_adds_three_states_and_stays_stable():
 def test_reference_input_gives_a_steady_state_at_the_reference():
     design = design_lqr(load_preset("kth"))
     from control import c2d, ss
-    sysd = c2d(ss(design.model.A, design.model.B, np.eye(12), np.zeros((12, 4))), design.dt_s)
+    model = hover_model(load_preset("kth"))
+    sysd = c2d(ss(model.A, model.B, np.eye(12), np.zeros((12, 4))), design.dt_s)
     a, b = np.asarray(sysd.A), np.asarray(sysd.B)
     r = np.array([1.0, -2.0, -3.0, 0.5])  # x, y, z, yaw
     x_ss, u_ss = design.Nx @ r, design.Nu @ r
     np.testing.assert_allclose(a @ x_ss + b @ u_ss, x_ss, atol=1e-12)
     np.testing.assert_allclose(output_matrix(("x", "y", "z", "yaw")) @ x_ss, r, atol=1e-12)
+
+
+def test_presets_with_motor_lag_are_designed_with_it():
+    kth = design_lqr(load_preset("kth"))
+    assert kth.model.n_states == 16 and kth.K_act.shape == (4, 4)
+    assert kth.model.actuator_tau_s == load_preset("kth").motors.time_constant_s
+    assert design_lqr(load_preset("kth"), integral=True).K.shape == (4, 19)
+    assert design_lqr(load_preset("leuven")).K_act is None  # no motor dynamics in the case study
+    assert design_lqr(load_preset("kth"), model_actuators=False).K.shape == (4, 12)
+
+
+def test_actuated_model_step_response_matches_the_plant():
+    # a small thrust step through the 40 ms motors: the linear model's climb rate after 0.2 s
+    # matches the compiled plant's to a few percent
+    import control
+
+    from groundstation.control.linearise import actuated_model
+    params = load_preset("kth")
+    model = actuated_model(params)
+    dfz = 0.2
+    sysd = control.c2d(control.ss(model.A, model.B, np.eye(16), np.zeros((16, 4))), 0.2)
+    w_lin = (np.asarray(sysd.B) @ np.array([dfz, 0, 0, 0]))[8]
+    x0 = np.zeros(12)
+    x0[11] = -10.0
+    plant = Plant(params, state12=x0, hovering=True)
+    act = Actuation(params)
+    omega_sq, _ = act.mixer.allocate(np.array([params.weight_n + dfz, 0, 0, 0]))
+    plant.set_command(np.sqrt(omega_sq))
+    plant.advance_to(200_000)
+    assert plant.x[8] == pytest.approx(w_lin, rel=0.03)
 
 
 def test_negative_weights_are_rejected():

@@ -28,7 +28,7 @@ def test_prediction_over_the_ack_payload_delay(yaw_deg):
     delay_s = 0.0106
     plant.advance_to(10_600)
     truth = plant.state12
-    predicted = StatePredictor(hover_model(params), delay_s).predict(x0, wrench)
+    predicted, _ = StatePredictor(hover_model(params), delay_s).predict(x0, wrench)
     err_pred = np.abs(predicted - truth)
     err_none = np.abs(x0 - truth)
     for i in (0, 1, 6, 7, 9, 10, 11):
@@ -41,4 +41,22 @@ def test_prediction_over_the_ack_payload_delay(yaw_deg):
 def test_zero_delay_is_the_identity():
     x = np.arange(12.0) * 0.01
     pred = StatePredictor(hover_model(load_preset("kth")), 0.0)
-    np.testing.assert_array_equal(pred.predict(x, np.zeros(4)), x)
+    np.testing.assert_array_equal(pred.predict(x, np.zeros(4))[0], x)
+
+
+def test_with_actuator_states_the_prediction_follows_the_motor_lag():
+    # kth: 40 ms motors. Commanded 5 % more thrust while the motors still produce hover thrust:
+    # over the delay the applied thrust rises towards the command, as the first-order lag says
+    import math
+
+    from groundstation.control.linearise import actuated_model
+    params = load_preset("kth")
+    model = actuated_model(params)
+    hover = model.u_eq
+    cmd = hover * np.array([1.05, 0, 0, 0])
+    x0 = np.zeros(12)
+    x0[11] = -5.0
+    delay = 0.0106
+    _, w = StatePredictor(model, delay).predict(x0, cmd, hover)
+    frac = 1 - math.exp(-delay / params.motors.time_constant_s)
+    assert w[0] == pytest.approx(hover[0] + frac * (cmd[0] - hover[0]), rel=1e-9)

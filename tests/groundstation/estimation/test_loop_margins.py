@@ -22,6 +22,13 @@ DT = 1.0 / FS
 
 @pytest.fixture(scope="module")
 def design():
+    """The 12-state design (as the source reports make it): the motor lag is not in it."""
+    return design_lqr(KTH, model_actuators=False)
+
+
+@pytest.fixture(scope="module")
+def lag_design():
+    """The default design: the motors' 40 ms lag is in the model."""
     return design_lqr(KTH)
 
 
@@ -51,6 +58,33 @@ def test_the_filter_costs_phase_margin_but_the_designed_loop_keeps_some(design):
     assert 0.0 < with_filter.phase_margin_deg < plain.phase_margin_deg - 20.0
     assert 0.0 < linked.phase_margin_deg < plain.phase_margin_deg
     assert plain.closed_loop_stable and with_filter.closed_loop_stable and linked.closed_loop_stable
+
+
+def test_closing_the_lag_design_on_its_own_plant_gives_its_poles_and_the_model_poles(
+        lag_design):
+    # plant = design model (motors 40 ms): closed loop = designed poles plus the ground
+    # station's actuator-model error poles, exp(-dt / tau), which the gain cannot move
+    tau = KTH.motors.time_constant_s
+    loop = broken_loop(lag_design, 1, LoopConfig(motor_time_constant_s=tau))
+    poles = np.linalg.eigvals(loop.A - loop.B @ loop.C)
+    expected = np.concatenate([lag_design.poles, np.full(4, np.exp(-DT / tau))])
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(expected), atol=1e-6)
+
+
+def test_modelling_the_motor_lag_buys_back_the_phase_margin_of_the_flown_loop(design,
+                                                                             lag_design):
+    tau = KTH.motors.time_constant_s
+
+    def flown(d, cutoff_hz):
+        cfg = LoopConfig(rate_filter=butterworth_rates(cutoff_hz, FS), delay_cycles=1,
+                         predictor_delay_s=DT, motor_time_constant_s=tau)
+        return loop_margins(broken_loop(d, 1, cfg))
+
+    for cutoff in (10.0, 30.0):
+        with_lag, without = flown(lag_design, cutoff), flown(design, cutoff)
+        assert with_lag.closed_loop_stable
+        assert with_lag.phase_margin_deg > without.phase_margin_deg + 20.0
+    assert flown(lag_design, 30.0).phase_margin_deg > 25.0
 
 
 def test_with_the_40_ms_motors_the_thesis_filter_destabilises_the_flown_loop_and_30_hz_does_not(
