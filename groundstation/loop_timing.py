@@ -19,6 +19,8 @@ import numpy as np
 
 #: Frames kept for the summary (ten minutes at 100 Hz).
 DEFAULT_CAPACITY = 60_000
+#: A gap between frames this long is a link outage (the link's LINK LOST time), not jitter.
+OUTAGE_NS = 250_000_000
 
 
 class LoopTimer:
@@ -30,11 +32,15 @@ class LoopTimer:
         A monotonic clock in ns (``time.perf_counter_ns``; tests pass a fake).
     capacity : int
         Frames kept (the oldest are forgotten).
+    outage_ns : int
+        Longer gaps between frames are counted as ``outages`` and left out of the intervals.
     """
 
     def __init__(self, clock_ns: Callable[[], int] = time.perf_counter_ns,
-                 capacity: int = DEFAULT_CAPACITY):
+                 capacity: int = DEFAULT_CAPACITY, outage_ns: int = OUTAGE_NS):
         self._clock_ns = clock_ns
+        self.outage_ns = int(outage_ns)
+        self.outages = 0
         self.intervals_ns: deque[int] = deque(maxlen=capacity)
         self.compute_ns: deque[int] = deque(maxlen=capacity)
         self.poll_gaps_ns: deque[int] = deque(maxlen=capacity)
@@ -66,7 +72,11 @@ class LoopTimer:
     def note(self, start_ns: int, end_ns: int) -> None:
         """One handled frame: handling started at ``start_ns`` and ended at ``end_ns``."""
         if self._last_start_ns is not None:
-            self.intervals_ns.append(start_ns - self._last_start_ns)
+            gap = start_ns - self._last_start_ns
+            if gap >= self.outage_ns:
+                self.outages += 1
+            else:
+                self.intervals_ns.append(gap)
         self._last_start_ns = start_ns
         self.compute_ns.append(end_ns - start_ns)
         self.frames += 1
@@ -78,7 +88,7 @@ class LoopTimer:
         ``compute_ms`` and ``poll_gap_ms`` the same; ``late_pct`` is the share of intervals
         longer than 1.5x the median (a frame handled late, or one missed).
         """
-        out = {"frames": self.frames, "polls": self.polls}
+        out = {"frames": self.frames, "polls": self.polls, "outages": self.outages}
         arrays = {}
         for name, data in (("interval_ms", self.intervals_ns), ("compute_ms", self.compute_ns),
                            ("poll_gap_ms", self.poll_gaps_ns)):

@@ -113,6 +113,10 @@ class FlightRecorder:
 
     # ------------------------------------------------------------------ wiring
 
+    def set_epoch(self, epoch_us: int) -> None:
+        """Unix time (µs) of the flight clock's 0, once the clock has started."""
+        self.telemetry.epoch_us = int(epoch_us)
+
     def tap(self, transport):
         """``transport`` with its bytes copied to the traffic log."""
         return _TappedTransport(transport, self)

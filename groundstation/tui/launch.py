@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import gc
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -124,6 +125,7 @@ def start_flight(args: argparse.Namespace) -> Flight:
         raise
     backend = RealtimeBackend(session, url=url, cut=cut, timer=timer,
                               peer_timeout_s=args.peer_timeout)
+    recorder.set_epoch(time.time_ns() // 1000 - backend.now_us())  # tlog stamps: real time
     return Flight(backend, recorder, transport, child, label, log_path)
 
 

@@ -153,3 +153,16 @@ def test_link_cut_drops_both_ways_and_resumes_at_a_frame_boundary():
     framer.feed(b"\x00" + frame)
     assert framer.next_frame().type == FRAME_HEARTBEAT and framer.stats["crc"] == 0
     assert cut.bytes_dropped == len(frame) + 3 + len(frame[4:]) - 1
+
+
+def test_loop_timer_statistics_and_outages():
+    clock = iter([0, 100_000, 10_000_000, 10_200_000, 20_000_000, 20_100_000,
+                  520_000_000, 520_300_000, 530_000_000, 530_100_000])
+    timer = LoopTimer(clock_ns=lambda: next(clock))
+    handler = timer.wrap(lambda l_pkt, q_pkt, now_us: b"answer")
+    for _ in range(5):
+        assert handler(b"l", b"q", 0) == b"answer"
+    summary = timer.summary()
+    assert summary["frames"] == 5 and summary["outages"] == 1      # the 500 ms gap
+    assert summary["interval_ms"]["p50"] == 10.0 and summary["interval_ms"]["max"] == 10.0
+    assert summary["compute_ms"]["max"] == 0.3 and summary["compute_ms"]["min"] == 0.1
