@@ -82,12 +82,10 @@ class GroundStationApp(App):
     #middle { height: 1fr; }
     Panel { border: round $primary; padding: 0 1; height: 100%; text-wrap: nowrap;
             text-overflow: ellipsis; }
-    #attitude { width: 1fr; min-width: 30; }
-    #position { width: 1fr; min-width: 30; }
-    #motors { width: 1fr; min-width: 24; }
+    #attitude, #position, #motors { width: 1fr; }
     #link { width: 34; }
-    #track { width: 2fr; }
-    #events { width: 1fr; min-width: 30; }
+    #track { width: 1fr; }
+    #events { width: 1fr; }
     #status { height: 1; }
     #keys { height: 2; color: $text-muted; }
     """

@@ -61,6 +61,8 @@ def render_attitude(snap: FlightSnapshot) -> Text:
     t = Text(no_wrap=True, overflow="crop")
     if s is None:
         return t.append("waiting for the drone's state...", "dim")
+    if snap.health.link_lost:
+        t.append("last state received (link lost)\n", "bold red")
     rows = (("roll ", s.roll_rad, "p", s.p_rad_s), ("pitch", s.pitch_rad, "q", s.q_rad_s),
             ("yaw  ", s.yaw_rad, "r", s.r_rad_s))
     for name, angle, rate_name, rate in rows:
@@ -140,6 +142,8 @@ def render_link(snap: FlightSnapshot) -> Text:
     else:
         t.append(" waiting for the drone ", "bold black on yellow")
     t.append("\n")
+    t.append_text(_failsafe_line(snap))  # second: still visible on a small screen
+    t.append("\n")
     loss = "n/a" if h.loss_pct is None else f"{h.loss_pct:.1f} %"
     rtt = "n/a" if h.rtt_ms is None else f"{h.rtt_ms:.0f} ms"
     age = "n/a" if h.ack_age_ms is None else f"{h.ack_age_ms:.0f} ms"
@@ -150,8 +154,7 @@ def render_link(snap: FlightSnapshot) -> Text:
     t.append(f"crc err  {h.crc_errors:>8}\n", "red" if h.crc_errors else "")
     t.append(f"resyncs  {h.serial_resyncs:>4} ser {h.mcu_resyncs or 0:>3} mcu\n")
     acked = "n/a" if h.acked is None else str(h.acked)
-    t.append(f"sent {h.sent} acked {acked}\n", "dim")
-    t.append_text(_failsafe_line(snap))
+    t.append(f"sent {h.sent} acked {acked}", "dim")
     if snap.timing and snap.timing.get("interval_ms"):
         iv, cp = snap.timing["interval_ms"], snap.timing["compute_ms"]
         t.append(f"\nloop {iv['p50']:.1f} ms p99 {iv['p99']:.1f} max {iv['max']:.0f}; "
