@@ -90,6 +90,10 @@ def build_parser() -> _Parser:
                    help="air loss model: none | iid:p=P | ber:B | ge:p_good=..,p_bad=..,"
                         "good_ms=..,bad_ms=..")
     p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary")
+    p.add_argument("--estimator", choices=("kf", "kth-kf", "truth"), default="kf",
+                   help="what the drone reports: its Kalman filter on simulated BNO055, "
+                        "BMP280 and GNSS (default), the KTH thesis's filter, or the true "
+                        "state (no sensors)")
     p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--failsafe-timeout", type=_positive_float, default=0.5, metavar="S")
@@ -149,7 +153,8 @@ def _build(args: argparse.Namespace):
     vehicle = ArduinoVehicle(scheduler, params, fmt=args.fmt, data_rate=args.data_rate,
                              loss=args.loss, seed=args.seed,
                              failsafe_timeout_s=args.failsafe_timeout, baud=args.baud,
-                             serial_byte_error_rate=args.serial_error_rate, auth_key=key)
+                             serial_byte_error_rate=args.serial_error_rate, auth_key=key,
+                             estimator=args.estimator)
     return scheduler, vehicle
 
 

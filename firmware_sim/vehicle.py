@@ -80,7 +80,7 @@ class ArduinoVehicle:
                  serial_byte_error_rate: float = 0.0, state12=None, airborne: bool = False,
                  auth_key: bytes | None = None, mcu_hz: float | None = None,
                  drone_compute_us: int | None = None, ground_packet_cost_us: int | None = None,
-                 ground_frame_cost_us: int | None = None, estimator: str = "truth",
+                 ground_frame_cost_us: int | None = None, estimator: str = "kf",
                  rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ):
         if not failsafe_timeout_s > 0:
             raise ConfigError(f"failsafe timeout must be positive, got {failsafe_timeout_s!r} s",

@@ -59,6 +59,9 @@ def register(subparsers) -> None:
                    help="embedded vehicle only: the emulated link")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N",
                    help="embedded vehicle only: run seed")
+    p.add_argument("--estimator", choices=("kf", "kth-kf", "truth"), default="kf",
+                   help="embedded vehicle only: what the drone reports — its Kalman filter on "
+                        "simulated sensors (default), the KTH thesis's filter, or the true state")
     p.add_argument("--loss", default=None, metavar="MODEL",
                    help="embedded vehicle only: radio loss model (quadsim --loss), e.g. "
                         "ge:p_good=0,p_bad=0.8,good_ms=2000,bad_ms=300")

@@ -166,7 +166,7 @@ def _serial_delivered_hz(fmt: str, sim_s: float = 3.0) -> float:
     from protocol.serial_frame import FRAME_STATE, SerialFramer
 
     sched = Scheduler()
-    vehicle = ArduinoVehicle(sched, load_preset("kth"), fmt=fmt, mcu_hz=400)
+    vehicle = ArduinoVehicle(sched, load_preset("kth"), fmt=fmt, mcu_hz=400, estimator="truth")
     framer = SerialFramer()
     states = [0]
 

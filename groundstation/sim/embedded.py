@@ -32,7 +32,8 @@ DEFAULT_LIMIT_S = 600.0
 
 def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", seed: int = 0,
                           script=None, duration_s: float | None = None, loss: str = "none",
-                          data_rate: str = "1M", latency_comp: bool = True, recorder=None):
+                          data_rate: str = "1M", latency_comp: bool = True, recorder=None,
+                          estimator: str = "kf", rate_cutoff_hz: float | None = None):
     """Scheduler, embedded vehicle (on the ground, disarmed) and a flight session wired up
     (``recorder``: a :class:`~groundstation.telemetry.recorder.FlightRecorder` for its logs)."""
     if link not in ("ideal", "nrf24"):
@@ -41,7 +42,8 @@ def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", s
     design = design_lqr(params)
     if link == "nrf24":
         vehicle = build_vehicle(scheduler, params, fmt=fmt, data_rate=data_rate, loss=loss,
-                                seed=seed, failsafe_timeout_s=0.5, serial_garble=0.0)
+                                seed=seed, failsafe_timeout_s=0.5, serial_garble=0.0,
+                                estimator=estimator, rate_cutoff_hz=rate_cutoff_hz)
         delay_s = ack_payload_delay_s(params, fmt, data_rate)
     else:
         plant = Plant(params)
@@ -72,7 +74,8 @@ def fly_headless(args: argparse.Namespace) -> int:
         scheduler, rig, session = build_embedded_flight(
             params, link=args.link or "nrf24", fmt=args.fmt, seed=args.seed,
             script=args.key_script, duration_s=args.duration,
-            loss=getattr(args, "loss", None) or "none", recorder=recorder)
+            loss=getattr(args, "loss", None) or "none", recorder=recorder,
+            estimator=getattr(args, "estimator", "kf"))
         pacer = WallPacer() if args.realtime else None
         limit_us = round((args.duration or DEFAULT_LIMIT_S) * 1e6) + CHUNK_US
         wall0 = time.perf_counter()

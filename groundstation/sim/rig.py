@@ -82,9 +82,12 @@ class SerialRig:
 
 def build_vehicle(scheduler: Scheduler, params: VehicleParams, *, fmt: str, data_rate: str,
                   loss: str, seed: int, failsafe_timeout_s: float, serial_garble: float,
-                  state12=None, airborne: bool = False, baud: int = 115_200) -> ArduinoVehicle:
+                  state12=None, airborne: bool = False, baud: int = 115_200,
+                  estimator: str = "truth", rate_cutoff_hz: float | None = None
+                  ) -> ArduinoVehicle:
     """The embedded Arduino vehicle with the scenario's options (one place to change them)."""
+    extra = {} if rate_cutoff_hz is None else {"rate_cutoff_hz": rate_cutoff_hz}
     return ArduinoVehicle(scheduler, params, fmt=fmt, data_rate=data_rate, loss=loss, seed=seed,
                           failsafe_timeout_s=failsafe_timeout_s, baud=baud,
                           serial_byte_error_rate=serial_garble, state12=state12,
-                          airborne=airborne)
+                          airborne=airborne, estimator=estimator, **extra)

@@ -25,7 +25,7 @@ from ..control.predictor import StatePredictor
 from ..links.serial_link import SerialLink
 from .ideal_link import IdealLinkVehicle
 from .metrics import FlightRecorder
-from .rig import SerialRig, ack_payload_delay_s
+from .rig import SerialRig, ack_payload_delay_s, build_vehicle
 from .scenarios import Scenario, build_scenario
 
 CONTROLLERS = ("lqr", "lqr-i", "lqr-c")
@@ -92,12 +92,11 @@ class Flight:
         self.vehicle: ArduinoVehicle | None = None
         self.recorder = FlightRecorder()
         if options.link == "nrf24":
-            # rig.build_vehicle has no estimator option yet: the same arguments, plus that one
-            vehicle = ArduinoVehicle(
+            vehicle = build_vehicle(
                 self.scheduler, params, fmt=options.fmt, data_rate=options.data_rate,
                 loss=options.loss, seed=options.seed,
                 failsafe_timeout_s=options.failsafe_timeout_s,
-                serial_byte_error_rate=options.serial_garble, state12=scenario.state0,
+                serial_garble=options.serial_garble, state12=scenario.state0,
                 airborne=True, estimator=options.estimator,
                 rate_cutoff_hz=options.rate_cutoff_hz)
             self.vehicle = vehicle

@@ -249,9 +249,13 @@ class TeleopPilot:
         return None
 
     def _on_ground(self, now_us: int, sample: StateSample) -> bool:
+        # Landed = stopped while the landing reference, which keeps descending to below the
+        # ground, has run on ahead: the vehicle is standing on something.  Not "height below
+        # x": a barometric height can be 0.2 m off either way, and cutting the motors 0.2 m up
+        # is a drop.
         c = self.config
-        low = c.ground_z_m - sample.z_m <= c.landed_alt_m and abs(sample.w_m_s) <= \
-            c.landed_speed_m_s
+        held_back = float(self.shaper.pos_ned_m[2]) - sample.z_m >= c.landed_gap_m
+        low = held_back and abs(sample.w_m_s) <= c.landed_speed_m_s
         if not low:
             self._landed_since_us = None
             return False

@@ -48,9 +48,11 @@ class TeleopConfig:
     land_rate_m_s: float = 0.3
     yaw_rate_deg_s: float = 60.0
     #: the landing reference ends this far below the ground, so the vehicle settles with
-    #: reduced thrust instead of hovering on the spot where the ground is
-    land_push_m: float = 0.3
-    landed_alt_m: float = 0.12
+    #: reduced thrust instead of hovering on the spot where the ground is, and so the
+    #: land detector (a reference run on ahead) works with a height estimate that far off
+    land_push_m: float = 1.0
+    #: landed: stopped this far above a landing reference still descending (the ground holds it)
+    landed_gap_m: float = 0.2
     landed_speed_m_s: float = 0.25
     landed_hold_s: float = 0.5
     kill_confirm_s: float = 3.0

@@ -104,7 +104,8 @@ def start_flight(args: argparse.Namespace) -> Flight:
         if args.serial is None:
             child = VehicleChild.start(
                 quadsim_argv(preset=args.preset, fmt=args.fmt, seed=args.seed,
-                             loss=getattr(args, "loss", None)),
+                             loss=getattr(args, "loss", None),
+                             extra=("--estimator", getattr(args, "estimator", "kf"))),
                 stderr_path=log_path.with_name(log_path.stem + ".quadsim.log"))
             url, predictor = child.endpoint, _embedded_predictor(params, args.fmt, design)
             label = f"embedded quadsim ({params.name}, nRF24 {EMBEDDED_DATA_RATE}) on {url}"

@@ -48,7 +48,7 @@ def read_all(fd) -> bytes:
 
 def test_pty_bridge_carries_frames_both_ways_and_a_closed_peer_stops_the_run():
     sched = Scheduler()
-    vehicle = ArduinoVehicle(sched, KTH)
+    vehicle = ArduinoVehicle(sched, KTH, estimator="truth")  # arms at once: no fix to wait for
     bridge = realtime.PtyBridge()
     realtime.attach_bridge(sched, vehicle.host, bridge)
     sched.run_until(100_000, fake_pacer())          # nobody has the pty open: bytes dropped

@@ -18,6 +18,8 @@ def hover_pwm(vehicle) -> tuple[int, ...]:
 
 
 def build(**kwargs) -> tuple[Scheduler, ArduinoVehicle]:
+    # these tests are about the firmware and the link: the state source is the plant itself
+    kwargs.setdefault("estimator", "truth")
     if kwargs.get("airborne"):
         kwargs.setdefault("state12", AIRBORNE_STATE)
     sched = Scheduler()

@@ -31,9 +31,10 @@ class FakeVehicle:
     Motors off (setpoint None) while airborne means falling at 1 m/s until the ground.
     """
 
-    def __init__(self, pilot, *, fmt="binary"):
+    def __init__(self, pilot, *, fmt="binary", height_bias_m=0.0):
         self.pilot = pilot
         self.fmt = fmt
+        self.height_bias_m = height_bias_m  # reported height = true height + bias
         self.pos = np.zeros(3)
         self.w = 0.0
         self.armed = fmt == "ascii"
@@ -45,19 +46,21 @@ class FakeVehicle:
         self.reports = []   # (t_us, reported height m, reported w m/s)
 
     def sample(self):
+        z_m = self.pos[2] - self.height_bias_m
         if self.fmt == "ascii":
-            return replace(state_sample(z_m=self.pos[2], w_m_s=self.w), seq=None, t_ms=None,
+            return replace(state_sample(z_m=z_m, w_m_s=self.w), seq=None, t_ms=None,
                            x_m=None, y_m=None, vbat_v=None, armed=None, failsafe=None,
                            gnss_fix=None, estimator_ok=None)
         return state_sample(seq=self.seq % 256, t_ms=(self.t_us // 1000) & 0xFFFF,
-                            x_m=self.pos[0], y_m=self.pos[1], z_m=self.pos[2], w_m_s=self.w,
+                            x_m=self.pos[0], y_m=self.pos[1], z_m=z_m, w_m_s=self.w,
                             armed=self.armed, failsafe=self.failsafe)
 
     def cycle(self):
         s = self.sample()
         self.reports.append((self.t_us, -s.z_m, s.w_m_s))
         x = np.zeros(12)
-        x[9:12] = self.pos
+        x[9:11] = self.pos[:2]
+        x[11] = s.z_m
         command = self.pilot.command(self.t_us, s) if self.fmt != "ascii" else "none"
         sp = self.pilot.setpoint(self.t_us, x, s)
         self.commands.append((self.t_us, command))
@@ -69,7 +72,9 @@ class FakeVehicle:
         dt = PERIOD_US / 1e6
         z_old = self.pos[2]
         if sp is not None and self.armed and not self.failsafe:
-            self.pos = self.pos + (np.asarray(sp.pos_ned_m) - self.pos) * (dt / 0.2)
+            # the controller tracks the reference in its (biased) view of the height
+            target = np.asarray(sp.pos_ned_m) + np.array([0.0, 0.0, self.height_bias_m])
+            self.pos = self.pos + (target - self.pos) * (dt / 0.2)
         else:
             self.pos = self.pos.copy()
             self.pos[2] = min(self.pos[2] + 1.0 * dt, 0.0)

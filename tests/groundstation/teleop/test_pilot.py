@@ -8,7 +8,7 @@ import pytest
 from groundstation.teleop.modes import Mode
 from groundstation.teleop.pilot import TeleopPilot
 from groundstation.teleop.reference import TeleopConfig
-from tests.groundstation.teleop.conftest import PERIOD_US, FakeVehicle, drive_to
+from tests.groundstation.teleop.conftest import PERIOD_US, FakeVehicle, ShortTrack, drive_to
 
 
 def modes_of(pilot):
@@ -31,16 +31,33 @@ def test_takeoff_hover_land_sequence(vehicle):
              for (t0, z0), (t1, z1) in zip(refs, refs[1:], strict=False)]
     assert min(rates) >= -0.5 - 1e-9                          # climb bounded at 0.5 m/s
     assert max(rates) <= 0.3 + 1e-9                           # descent bounded at 0.3 m/s
-    # landed only once the reported state has been on the ground for landed_hold_s
-    low = [t for t, height, w in v.reports if height <= 0.12 and abs(w) <= 0.25]
+    # landed only once the reported state has been stopped, with the landing reference run
+    # on 0.2 m below it (the ground holds it back), for landed_hold_s
+    ref_z = {t: sp.pos_ned_m[2] for t, sp in v.setpoints if sp is not None}
+    low = [t for t, height, w in v.reports
+           if t in ref_z and ref_z[t] - (-height) >= 0.2 and abs(w) <= 0.25]
     first_low = max(t for t in low if t - PERIOD_US not in low and t < t_landed)
     assert 0.5e6 <= t_landed - first_low <= 0.5e6 + 2 * PERIOD_US
+    assert v.pos[2] == 0.0
     # motors off, disarm until the drone reports disarmed, then nothing
     v.run(0.05)
     assert v.setpoints[-1][1] is None
     cmds = [c for t, c in v.commands if t >= t_landed - PERIOD_US]
     assert cmds[0] == "disarm" and cmds[-1] == "none" and not v.armed
     assert p.settled
+
+
+@pytest.mark.parametrize("bias_m", [0.25, -0.25])
+def test_a_biased_height_estimate_lands_on_the_ground_not_above_it(bias_m):
+    # a barometric height 0.25 m off either way: "landed" must still mean standing on the
+    # ground, or disarming drops the vehicle
+    v = FakeVehicle(TeleopPilot(track=ShortTrack()), height_bias_m=bias_m)
+    v.press("t")
+    v.run_until(Mode.HOVER)
+    v.run(1.0)
+    v.press("l")
+    v.run_until(Mode.LANDED)
+    assert v.pos[2] == 0.0
 
 
 def test_commands_while_arming_and_after_kill(vehicle):

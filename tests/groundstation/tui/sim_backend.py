@@ -17,10 +17,13 @@ STEP_US = 10_000
 class SimBackend:
     """The app's backend interface over :func:`build_embedded_flight` (nRF24 link, kth)."""
 
-    def __init__(self, *, seed: int = 0, preset: str = "kth", recorder=None, script=None):
+    def __init__(self, *, seed: int = 0, preset: str = "kth", recorder=None, script=None,
+                 estimator: str = "truth"):
+        # the true state by default: these tests pin the UI's numbers to the vehicle's; the
+        # estimator's own flights are tested in tests/integration/test_closed_loop_estimator.py
         self.params = load_preset(preset)
         self.scheduler, self.rig, session = build_embedded_flight(
-            self.params, seed=seed, recorder=recorder, script=script)
+            self.params, seed=seed, recorder=recorder, script=script, estimator=estimator)
         self.cut = LinkCut(session.link.transport)
         session.link.transport = self.cut
         self.session = session

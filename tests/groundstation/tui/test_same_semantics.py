@@ -20,7 +20,8 @@ TEXTUAL = {"space": "space", "esc": "escape"}
 
 def headless():
     script = parse_key_script(KEYS, 1.0)
-    scheduler, rig, session = build_embedded_flight(load_preset("kth"), script=script)
+    scheduler, rig, session = build_embedded_flight(load_preset("kth"), script=script,
+                                                    estimator="truth")  # as SimBackend
     while not session.done and scheduler.now_us() < 40_000_000:
         scheduler.run_until(scheduler.now_us() + 50_000)
     return session, rig, script
