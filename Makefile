@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/quadgs sim hover
+	$(BIN)/quadgs
 
 test: $(STAMP)
 	$(BIN)/lint-imports
