@@ -130,9 +130,20 @@ class Actuation:
 
     def pwm_from_wrench(self, wrench) -> tuple[np.ndarray, bool]:
         """ESC pulses (int µs) realising ``wrench`` as closely as the limits allow."""
+        pwm, _, saturated = self.realise(wrench)
+        return pwm, saturated
+
+    def realise(self, wrench) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(pulses, the wrench they produce once the motors settle, saturated).
+
+        The produced wrench is the saturated allocation's (the ESC's 1 µs rounding, < 0.2 % of
+        a rotor's thrust, is left out): what a controller that models its actuators needs.
+        """
         if self.mixer is not None:
             omega_sq, saturated = self.mixer.allocate(wrench)
-            return self.pwm_from_omega([math.sqrt(v) for v in omega_sq.tolist()]), saturated
+            pwm = self.pwm_from_omega([math.sqrt(v) for v in omega_sq.tolist()])
+            produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
+            return pwm, produced, saturated
         w = np.asarray(wrench, dtype=float)
         lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
         clipped = np.clip(w, lo, self._wrench_max)
@@ -140,7 +151,7 @@ class Actuation:
         frac[0] = clipped[0] / self._wrench_max[0]
         frac[1:] = 0.5 + 0.5 * clipped[1:] / self._wrench_max[1:]
         pwm = np.rint(self.pwm_min_us + frac * self._span_us).astype(int)
-        return pwm, bool(np.any(clipped != w))
+        return pwm, clipped, bool(np.any(clipped != w))
 
     def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
         """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""

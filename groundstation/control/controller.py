@@ -43,11 +43,15 @@ class LqrController:
         self.actuation = Actuation(params)
         self._k = design.K_state
         self._k_act = design.K_act
+        # one matrix-vector product a cycle: the gain on [state errors, applied-wrench errors]
+        self._k_x_act = None if design.K_act is None else np.hstack([design.K_state,
+                                                                     design.K_act])
         self._k_int = design.K_int
         self._int = np.zeros(3)
         self._limit = integrator_limit_m_s
         self._pos_limit = position_error_limit_m
         self.saturated = False
+        self.realised_wrench = self.actuation.hover_wrench
 
     def reset(self) -> None:
         self._int[:] = 0.0
@@ -56,9 +60,11 @@ class LqrController:
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
         """x - x_ref with yaw wrapped and x, y rotated into the current heading frame."""
         e = np.asarray(x, float) - ref.x
-        e[YAW] = wrap_pi(e[YAW])
-        c, s = math.cos(x[YAW]), math.sin(x[YAW])
-        ex, ey, ez = e[X], e[Y], e[Z]
+        # scalar arithmetic on Python floats: this runs every cycle
+        yaw_err, ex, ey, ez = e[YAW].item(), e[X].item(), e[Y].item(), e[Z].item()
+        e[YAW] = wrap_pi(yaw_err)
+        yaw = float(x[YAW])
+        c, s = math.cos(yaw), math.sin(yaw)
         lim = self._pos_limit
         e[X] = min(max(c * ex + s * ey, -lim), lim)
         e[Y] = min(max(-s * ex + c * ey, -lim), lim)
@@ -74,9 +80,11 @@ class LqrController:
         states ignores it.
         """
         e = self.error(x, ref)
-        u = ref.u - self._k @ e
         if self._k_act is not None:
-            u = u - self._k_act @ ((ref.u if w_applied is None else w_applied) - ref.u)
+            w_err = np.zeros(4) if w_applied is None else w_applied - ref.u
+            u = ref.u - self._k_x_act @ np.concatenate((e, w_err))
+        else:
+            u = ref.u - self._k @ e
         if self._k_int is not None:
             world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,
@@ -90,8 +98,9 @@ class LqrController:
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
             integrate: bool = True, w_applied: np.ndarray | None = None) -> np.ndarray:
-        """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated."""
-        pwm, self.saturated = self.actuation.pwm_from_wrench(
+        """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated and
+        the wrench the pulses produce (:attr:`realised_wrench`)."""
+        pwm, self.realised_wrench, self.saturated = self.actuation.realise(
             self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
         return pwm
 

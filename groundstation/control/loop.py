@@ -79,7 +79,5 @@ class ControlLoop:
         pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s,
                                   w_applied=applied)
         self.last_pwm_us = tuple(pwm.tolist())
-        act = self.controller.actuation
-        # the wrench the ESCs will realise from these pulses (after saturation and rounding)
-        self.actuators.advance(act.wrench_from_command(act.command_from_pwm(self.last_pwm_us)))
+        self.actuators.advance(self.controller.realised_wrench)
         return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)
