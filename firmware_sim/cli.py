@@ -203,6 +203,10 @@ def _run(args: argparse.Namespace) -> int:
         print(bridge.endpoint, flush=True)
         report = realtime.run_realtime(scheduler, bridge, args.duration)
     finally:
+        # the run is over: a signal arriving now (a parent closing the pty, then sending
+        # SIGTERM) must not cut the summary short
+        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(signum, signal.SIG_IGN)
         bridge.close()
     print(summary_line(vehicle.stats(), report), file=sys.stderr, flush=True)
     return 0
@@ -228,6 +232,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except BrokenPipeError:
         return 0
+    except OSError as exc:                 # a pty, port or socket the OS refused
+        print(f"quadsim: error: {exc.strerror or exc}"
+              + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:              # a signal before the run loop took over
         print("quadsim: stopped before the run started", file=sys.stderr)
         return 0

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 US_PER_S = 1_000_000
+#: In real time, an event more than this behind the wall clock counts as late, µs.
+LATE_THRESHOLD_US = 1_000
 
 
 def s_to_us(t_s: float) -> int:
@@ -204,7 +206,7 @@ class Scheduler:
                 continue
             if pacer is not None:
                 late = pacer.wait_until(t_us)
-                if late > 0:
+                if late > LATE_THRESHOLD_US:  # below this it is the sleep's own granularity
                     self.stats.late_events += 1
                     if late > self.stats.late_us_max:
                         self.stats.late_us_max = late

@@ -70,8 +70,8 @@ class ArduinoVehicle:
         sensors through the thesis's filter); see
         :class:`~firmware_sim.mcu.estimator_source.EstimatorStateSource`.
     rate_cutoff_hz : float
-        The estimator's Butterworth rate-filter cut-off (30 Hz; the thesis's 10 Hz destabilises
-        the preset's LQR, see ``DEFAULT_RATE_CUTOFF_HZ``).
+        The estimator's Butterworth rate-filter cut-off (30 Hz; the thesis's 10 Hz costs most of
+        the loop's phase margin, see ``DEFAULT_RATE_CUTOFF_HZ``).
     """
 
     def __init__(self, scheduler: Scheduler, params: VehicleParams, *, fmt: str = "binary",

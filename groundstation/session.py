@@ -216,17 +216,20 @@ def build_session(transport: ByteTransport, params: VehicleParams, *, fmt: str =
                   design: LqrDesign | None = None, config: TeleopConfig | None = None,
                   track=None, predictor: StatePredictor | None = None,
                   recorder: FlightRecorder | None = None,
-                  timer: LoopTimer | None = None) -> FlightSession:
+                  timer: LoopTimer | None = None,
+                  command_delay_cycles: int = 1) -> FlightSession:
     """Assemble pilot, control loop, autopilot, link and session on one transport.
 
     The one place the real-time CLI, the TUI and the lockstep embedded flight build a flight, so
     they fly with the same parts.  ``design`` defaults to the preset's discrete LQR;
     ``predictor`` adds latency compensation over the link's known delay; ``recorder`` logs the
-    flight (tlog and serial traffic); ``timer`` measures the control loop's regularity.
+    flight (tlog and serial traffic); ``timer`` measures the control loop's regularity;
+    ``command_delay_cycles`` is when an answer takes effect: 1 on the ACK-payload link (a
+    ground MCU on a serial port, the embedded nRF24 vehicle), 0 on the embedded ideal link.
     """
     pilot = TeleopPilot(config, track=track)
     loop = ControlLoop(params, design if design is not None else design_lqr(params),
-                       predictor=predictor)
+                       predictor=predictor, command_delay_cycles=command_delay_cycles)
     autopilot = Autopilot(loop, pilot, fmt=fmt)
     handler = autopilot.on_state_packets
     if timer is not None:

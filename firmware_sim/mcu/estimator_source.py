@@ -58,11 +58,11 @@ WARMUP_S = 10.0
 WARMUP_ARM_S = 3.0
 
 #: The rate filter's cut-off on this vehicle, Hz.  The thesis's 10 Hz (at 100 Hz) lags the rate
-#: feedback by ~29 deg at the roll/pitch loop's crossover (3.5 Hz with the 40 ms motors and the
-#: link's one-cycle delay, predictor on), more than the preset's LQR has there (12 deg without
-#: any filter): phase margin -14 deg, the loop diverges in flight.  At 30 Hz the lag is ~6 deg and
-#: the margin +6 deg (``python -m groundstation.estimation.loop_margins``).  10 Hz stays
-#: selectable (``rate_cutoff_hz``) to show it.
+#: feedback by ~25 deg at the roll/pitch loop's crossover (~3 Hz with the 40 ms motors and the
+#: link's one-cycle delay, predictor on): with the LQR that models the motor lag the phase
+#: margin is 15 deg at 10 Hz and 33 deg at 30 Hz (a 12-state LQR goes unstable at 10 Hz);
+#: ``python -m groundstation.estimation.loop_margins``.  10 Hz stays selectable
+#: (``rate_cutoff_hz``).
 DEFAULT_RATE_CUTOFF_HZ = 30.0
 
 #: ``fix_listener(t_fix_us, fix_ned_m, true_pos_ned_m)``: every fix the armed filter is given,

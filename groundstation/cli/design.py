@@ -51,6 +51,9 @@ def run(args: argparse.Namespace) -> int:
         "Q_diag": np.diag(design.Q).tolist(),
         "R_diag": np.diag(design.R).tolist(),
         "K": design.K.tolist(),
+        # reference input (Leuven §4.1) for constant x, y, z, yaw targets: x_ss = Nx r and
+        # u_ss = u_eq + Nu r; the loop uses flat-output references, which reduce to these
+        "Nx": design.Nx.tolist(), "Nu": design.Nu.tolist(),
         "poles": [[float(z.real), float(z.imag)] for z in design.poles],
         "poles_s": [[float(s.real), float(s.imag)] for s in poles_s],
         "actuator_tau_s": design.model.actuator_tau_s,

@@ -40,7 +40,7 @@ def register(subparsers) -> None:
                         "(default truth)")
     p.add_argument("--rate-cutoff", dest="rate_cutoff_hz", type=positive_float, default=None,
                    metavar="HZ", help="the estimator's Butterworth rate-filter cut-off "
-                                      "(default 30; the thesis's 10 destabilises the loop)")
+                                      "(default 30; the thesis's 10 costs phase margin)")
     p.add_argument("--axis", dest="step_axis", choices=("x", "y", "z"), default="x",
                    help="axis of the step scenario (z climbs)")
     p.add_argument("--step-m", type=positive_float, default=2.0, metavar="M")

@@ -35,6 +35,7 @@ class ActuatorModel:
         self._alpha = math.exp(-dt_s / tau_s) if tau_s > 0 else 0.0
         self._delay = int(delay_cycles)
         self.applied = np.array(hover_wrench, float)
+        self.last_command = self.applied.copy()
         self._pending: deque[np.ndarray] = deque([self.applied.copy()] * self._delay)
 
     def in_effect(self) -> np.ndarray:
@@ -44,6 +45,7 @@ class ActuatorModel:
     def advance(self, command_wrench) -> None:
         """One period passes; ``command_wrench`` is the command just sent."""
         command = np.asarray(command_wrench, float)
+        self.last_command = command
         if self._delay:
             acting = self._pending.popleft()
             self._pending.append(command)
@@ -51,7 +53,14 @@ class ActuatorModel:
             acting = command
         self.applied = self._alpha * self.applied + (1.0 - self._alpha) * acting
 
+    def hold(self, cycles: int) -> None:
+        """``cycles`` periods passed with no new command (states lost on the way in): the
+        drone keeps flying the last command it was sent."""
+        for _ in range(max(0, int(cycles))):
+            self.advance(self.last_command)
+
     def reset(self, wrench) -> None:
         """Motors known to be at ``wrench`` (e.g. stopped) with nothing in flight."""
         self.applied = np.array(wrench, float)
+        self.last_command = self.applied.copy()
         self._pending = deque([self.applied.copy()] * self._delay)

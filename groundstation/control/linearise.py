@@ -10,8 +10,10 @@ linear drag terms the thesis leaves out):
     yaw'' = tau_z / Izz
     w' = -dfz/m - kd_z/m w,  z' = w
 
-Motor lag is left out of the design model on purpose (it is tens of ms against a 100 Hz loop);
-the plant has it, and the closed-loop tests show the design copes.
+:func:`actuated_model` adds the preset's motor lag as four more states (the applied wrench):
+40 ms of lag against a 100 Hz loop is not negligible — a gain designed without it keeps only a
+fraction of its phase margin on the flown vehicle (``python -m
+groundstation.estimation.loop_margins``).
 """
 
 from __future__ import annotations

@@ -28,6 +28,11 @@ def state_from_sample(sample: StateSample, *, last_xy=(0.0, 0.0)) -> np.ndarray:
                      x_m, y_m, sample.z_m])
 
 
+#: A seq gap this long (or a wrap-around) is an outage, not lost states: the motor model
+#: has long since settled on the last command, or the drone cut its motors.
+MAX_HELD_CYCLES = 50
+
+
 class ControlLoop:
     """LQR about a flat-output setpoint; one :meth:`step` per received state.
 
@@ -54,6 +59,7 @@ class ControlLoop:
         self._off_wrench = act.wrench_from_command(act.command_from_pwm(self.off_pwm))
         self.actuators = ActuatorModel(act.hover_wrench, tau_s=design.model.actuator_tau_s,
                                        dt_s=self.dt_s, delay_cycles=command_delay_cycles)
+        self._last_seq: int | None = None
         self.last_reference: Reference | None = None
         self.last_pwm_us: tuple[int, ...] = self.off_pwm
         self._last_setpoint: FlatPoint | None = None
@@ -68,6 +74,13 @@ class ControlLoop:
     def step(self, x: np.ndarray, setpoint: FlatPoint | None, *, seq: int | None = None,
              command: str = "none") -> PwmCommand:
         """The PWM answer to state ``x``; ``setpoint`` None means motors off (and a reset)."""
+        if seq is not None:
+            if self._last_seq is not None:
+                # states lost on the way in are cycles the motors flew on the last command
+                missed = ((seq - self._last_seq) & 0xFF) - 1
+                if 0 < missed < MAX_HELD_CYCLES:
+                    self.actuators.hold(missed)
+            self._last_seq = seq
         if setpoint is None:
             self.controller.reset()
             self.actuators.reset(self._off_wrench)

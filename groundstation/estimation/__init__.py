@@ -1,4 +1,5 @@
-"""Ground-station state observers on the 12-state hover model (LQG's estimator half)."""
+"""Ground-station state observers on the 12-state hover model: fixed-gain Kalman filters for
+motion capture (AE353) and the Leuven ``lqe`` case, and the LQR loop's stability margins."""
 
 from .leuven_observer import design_leuven_observer
 from .mocap_observer import AE353_MARKERS_FRD_M, design_mocap_observer

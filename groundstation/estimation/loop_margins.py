@@ -7,7 +7,7 @@ at the loop's crossover:
 
 - the drone's 2nd-order Butterworth on p, q, r (KTH §12.2; direct form, state per axis);
 - the link: the answer to the state sampled at cycle k is applied at cycle k+1 (one-cycle delay,
-  :func:`groundstation.sim.rig.ack_payload_delay_s`), optionally with the ground station's
+  :func:`groundstation.control.predictor.ack_payload_delay_s`), optionally with the ground station's
   latency compensation (the state predicted over the delay with the command being flown);
 - the motors' first-order lag (the preset's ``motors.time_constant_s``): in the design when the
   design has actuator states, otherwise unmodelled.

@@ -161,6 +161,7 @@ class LinkHealthEstimator:
         self.ack_age_ms: float | None = None
         self.rtt_ms: float | None = None
         self._rtt_pending: tuple[str, int] | None = None      # (command, first write time)
+        self.ready: bool | None = None
         self.armed: bool | None = None
         self.failsafe: bool | None = None
         self.failsafe_events = 0
@@ -176,8 +177,14 @@ class LinkHealthEstimator:
     # ------------------------------------------------------------------ observations
 
     def on_state(self, now_us: int, *, seq: int | None = None, t_ms: int | None = None,
-                 armed: bool | None = None, failsafe: bool | None = None) -> None:
-        """A good 'S' frame arrived at ``now_us`` (seq, t_ms and flags: binary only)."""
+                 armed: bool | None = None, failsafe: bool | None = None,
+                 ready: bool | None = None) -> None:
+        """A good 'S' frame arrived at ``now_us`` (seq, t_ms and flags: binary only).
+
+        ``ready`` is the drone's "estimator healthy" bit; while disarmed it means ready to arm,
+        and an arm sent before that is not a round trip (the drone is waiting for a fix).
+        """
+        self.ready = ready
         state = _State(now_us, seq, t_ms)
         if self._first_us is None:
             self._first_us = now_us
@@ -207,7 +214,8 @@ class LinkHealthEstimator:
         if self._last is not None:
             self._answered = self._last
         if command in ("arm", "disarm", "kill") and self._rtt_pending is None \
-                and self.armed is not None and self.armed != (command == "arm"):
+                and self.armed is not None and self.armed != (command == "arm") \
+                and not (command == "arm" and self.ready is False):
             self._rtt_pending = (command, now_us)
 
     def on_telemetry(self, now_us: int, telemetry: LinkTelemetry) -> None:

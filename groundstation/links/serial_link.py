@@ -189,15 +189,18 @@ class SerialLink:
             est.on_state(now_us)
         else:
             est.on_state(now_us, seq=header["seq"], t_ms=header["t_ms"],
-                         armed=header["armed"], failsafe=header["failsafe"])
+                         armed=header["armed"], failsafe=header["failsafe"],
+                         ready=header.get("estimator_ok"))
         answer = self.on_state(packet_l, packet_q, now_us)
         if answer is not None:
             self._write_pwm(answer, now_us)
 
     def _write_pwm(self, payload: bytes, now_us: int) -> None:
         wire = self.framer.encode(FRAME_PWM, payload)
-        self.bytes_out += self.transport.write(wire)
-        self.health_estimator.on_pwm_written(now_us, _command_of(payload))
+        taken = self.transport.write(wire)
+        self.bytes_out += taken
+        if taken == len(wire):  # a frame the port refused or cut short never reaches the MCU
+            self.health_estimator.on_pwm_written(now_us, _command_of(payload))
 
     def _on_heartbeat(self, heartbeat: Heartbeat) -> None:
         if heartbeat.role == "laptop":

@@ -48,22 +48,27 @@ class SerialTransport:
         self._port = port
         self.url = url
         self.short_writes = 0
+        self._torn = False
 
     def write(self, data: bytes) -> int:
-        """Queue ``data`` for the peer; returns how many bytes the port took."""
+        """Queue ``data`` for the peer; returns how many of its bytes the port took."""
+        # the last write was cut short and left a frame without its 0x00: close it first, or
+        # the receiver would run it into this one and lose both (an empty frame is ignored)
+        prefix = b"\x00" if self._torn else b""
         try:
-            written = self._port.write(data)
+            written = self._port.write(prefix + bytes(data))
         except serial.SerialTimeoutException:
-            # the peer is not reading: drop this frame; the receiver resynchronises at the
-            # next 0x00, so a partial frame costs exactly that frame
             self.short_writes += 1
+            self._torn = True  # pyserial does not say how much went out: assume some did
             return 0
         except (serial.SerialException, OSError) as exc:
             raise TransportClosedError(f"{self.url}: write failed ({_reason(exc)})") from None
-        written = len(data) if written is None else int(written)
-        if written < len(data):
+        total = len(prefix) + len(data)
+        written = total if written is None else int(written)
+        self._torn = written < total
+        if self._torn:
             self.short_writes += 1
-        return written
+        return max(0, written - len(prefix))
 
     def read_available(self) -> bytes:
         """Every byte that has arrived, possibly none; never blocks."""

@@ -19,10 +19,10 @@ from protocol.preset import load_preset
 
 from ..cli.common import write_json
 from ..control.lqr import design_lqr
-from ..control.predictor import StatePredictor
+from ..control.predictor import StatePredictor, ack_payload_delay_s
 from ..session import FlightSession, build_session
 from .ideal_link import IdealSerialVehicle
-from .rig import SerialRig, ack_payload_delay_s, build_vehicle
+from .rig import SerialRig, build_vehicle
 
 #: How far the scheduler runs between checks of "is the session done" (simulated µs).
 CHUNK_US = 50_000
@@ -56,7 +56,8 @@ def build_embedded_flight(params, *, link: str = "nrf24", fmt: str = "binary", s
     def make_session(transport):
         holder["session"] = build_session(transport, params, fmt=fmt, script=script,
                                           duration_s=duration_s, design=design,
-                                          predictor=predictor, recorder=recorder)
+                                          predictor=predictor, recorder=recorder,
+                                          command_delay_cycles=0 if link == "ideal" else 1)
         return holder["session"]
 
     rig = SerialRig(scheduler, vehicle, make_session)

@@ -11,28 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from firmware_sim.radio import RadioConfig, write_time_us
 from firmware_sim.scheduler import Scheduler
 from firmware_sim.vehicle import ArduinoVehicle
 from protocol.preset import VehicleParams
-from protocol.state_packets import PACKET_LENGTHS
 
 TIMER_POLL_US = 5_000
-PWM_LENGTHS = {"binary": 11, "ascii": 15}
-
-
-def ack_payload_delay_s(params: VehicleParams, fmt: str, data_rate: str,
-                        mcu_hz: float | None = None) -> float:
-    """How long after the drone samples its state the answer takes effect.
-
-    The answer to cycle n rides on the ACK of cycle n+1's packet L: one MCU period plus one
-    write of L with the PWM in its ACK.  This is the delay the latency compensation predicts
-    over.
-    """
-    period_s = 1.0 / (mcu_hz or params.rates.mcu_hz)
-    l_len = PACKET_LENGTHS[fmt][0]
-    write_us = write_time_us(l_len, PWM_LENGTHS[fmt], RadioConfig.for_rate(data_rate))
-    return period_s + write_us / 1e6
 
 
 class SerialRig:

@@ -21,11 +21,11 @@ from protocol.preset import VehicleParams
 from ..autopilot import Autopilot, TrajectoryPilot
 from ..control.loop import ControlLoop
 from ..control.lqr import design_lqr
-from ..control.predictor import StatePredictor
+from ..control.predictor import StatePredictor, ack_payload_delay_s
 from ..links.serial_link import SerialLink
 from .ideal_link import IdealLinkVehicle
 from .metrics import FlightRecorder
-from .rig import SerialRig, ack_payload_delay_s, build_vehicle
+from .rig import SerialRig, build_vehicle
 from .scenarios import Scenario, build_scenario
 
 CONTROLLERS = ("lqr", "lqr-i", "lqr-c")

@@ -97,7 +97,11 @@ class FlightRecorder:
         if epoch_us is None:
             epoch_us = time.time_ns() // 1000
         self.telemetry = TelemetryLogger(TlogWriter(self.tlog_path), epoch_us=epoch_us)
-        self.traffic = TrafficLog(self.traffic_path)
+        try:
+            self.traffic = TrafficLog(self.traffic_path)
+        except BaseException:
+            self.telemetry.close()  # do not leave the tlog open behind a failed start
+            raise
         self._rx = bytearray()
         self._tx = bytearray()
         self._rx_framer = SerialFramer()

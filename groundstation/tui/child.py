@@ -116,11 +116,19 @@ class VehicleChild:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int | None:
-        """End the child (SIGTERM to its group, then SIGKILL) and reap it; its exit status."""
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S, grace_s: float = 0.5) -> int | None:
+        """End the child and reap it; its exit status.
+
+        First ``grace_s`` for it to end by itself (it does once its pty peer has closed, with
+        its summary written), then SIGTERM to its group, then SIGKILL.
+        """
         _live.discard(self)
         if self.returncode is not None:
             return self.returncode
+        try:
+            self.proc.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            pass
         for sig in (signal.SIGTERM, signal.SIGKILL):
             if self.proc.poll() is not None:
                 break

@@ -184,7 +184,7 @@ def flight_result(flight: Flight) -> dict:
 def _embedded_predictor(params, fmt: str, design) -> StatePredictor:
     # the embedded drone's link is known exactly: compensate its ACK-payload delay, as the
     # lockstep embedded flight does
-    from ..sim.rig import ack_payload_delay_s
+    from ..control.predictor import ack_payload_delay_s
 
     return StatePredictor(design.model, ack_payload_delay_s(params, fmt, EMBEDDED_DATA_RATE))
 

@@ -74,9 +74,9 @@ def test_from_the_ground_it_arms_at_the_first_fix_takes_off_hovers_and_lands_on_
     from firmware_sim.scheduler import Scheduler
     from firmware_sim.vehicle import ArduinoVehicle
     from groundstation.control.lqr import design_lqr
-    from groundstation.control.predictor import StatePredictor
+    from groundstation.control.predictor import StatePredictor, ack_payload_delay_s
     from groundstation.session import build_session
-    from groundstation.sim.rig import SerialRig, ack_payload_delay_s
+    from groundstation.sim.rig import SerialRig
     from groundstation.teleop.script import parse_key_script
 
     sched = Scheduler()

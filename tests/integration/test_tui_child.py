@@ -53,15 +53,25 @@ def test_tui_flies_the_child_cut_link_failsafe_rearm_and_quits_clean(tmp_path):
             await wait_for(lambda: session.link.peer_seen, 30, pilot)
             await pilot.press("t")
             await wait_for(lambda: session.pilot.mode is Mode.HOVER, 8, pilot)
-            sample = session.autopilot.last_sample
-            assert -sample.z_m == pytest.approx(1.0, abs=0.15) and sample.armed
+            # HOVER starts when the reference has finished climbing; the vehicle follows
+            await wait_for(lambda: abs(-session.autopilot.last_sample.z_m - 1.0) < 0.15, 4,
+                           pilot)
+            assert session.autopilot.last_sample.armed
             await pilot.press("f9")                                 # debug: cut the link
             cut_us = backend.now_us()
-            await wait_for(lambda: session.pilot.mode is Mode.LINK_LOST, 2, pilot)
+
+            def lost_and_counting():
+                # look at every poll: on a loaded machine the next look may already be past
+                # the drone's 0.5 s, when the countdown has run out
+                if session.pilot.mode is not Mode.LINK_LOST:
+                    return False
+                snap = backend.snapshot()      # what the next redraw shows
+                seen.setdefault("countdown_s", snap.health.failsafe_countdown_s)
+                seen.setdefault("countdown_text", render_link(snap).plain)
+                return True
+
+            await wait_for(lost_and_counting, 2, pilot, step_s=0.005)
             seen["lost_after_s"] = (timeline_time(session, Mode.LINK_LOST) - cut_us) / 1e6
-            snap = backend.snapshot()          # what the next redraw shows
-            seen["countdown_s"] = snap.health.failsafe_countdown_s
-            seen["countdown_text"] = render_link(snap).plain
             await pilot.pause(0.15)
             seen["link_text"] = str(app.query_one("#link").content)
             await pilot.pause(0.6)                                  # past the drone's 0.5 s

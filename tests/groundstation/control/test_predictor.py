@@ -60,3 +60,17 @@ def test_with_actuator_states_the_prediction_follows_the_motor_lag():
     _, w = StatePredictor(model, delay).predict(x0, cmd, hover)
     frac = 1 - math.exp(-delay / params.motors.time_constant_s)
     assert w[0] == pytest.approx(hover[0] + frac * (cmd[0] - hover[0]), rel=1e-9)
+
+
+@pytest.mark.parametrize("rate", ["250k", "1M", "2M"])
+@pytest.mark.parametrize("fmt", ["binary", "ascii"])
+def test_the_laptops_link_delay_agrees_with_the_emulated_radio(rate, fmt):
+    # what the laptop computes from the shared configuration vs the emulator's datasheet timing
+    from firmware_sim.radio import RadioConfig, write_time_us
+    from groundstation.control.predictor import ack_payload_delay_s
+    from protocol.state_packets import PACKET_LENGTHS
+    params = load_preset("kth")
+    pwm_len = {"binary": 11, "ascii": 15}[fmt]
+    emulated_s = 0.01 + write_time_us(PACKET_LENGTHS[fmt][0], pwm_len,
+                                      RadioConfig.for_rate(rate)) / 1e6
+    assert ack_payload_delay_s(params, fmt, rate) == pytest.approx(emulated_s, abs=1e-4)

@@ -158,3 +158,17 @@ def test_state_rate_in_the_first_second_uses_the_time_since_the_first_state():
     for k in range(11):
         est.on_state(5_000_000 + 20_000 * k, seq=k, t_ms=20 * k)
     assert est.snapshot(5_200_000, {}).state_rate_hz == 50.0
+
+
+def test_round_trip_does_not_count_the_drones_wait_for_its_first_fix():
+    # the drone refuses 'arm' until its estimator is ready (first GNSS fix): the laptop keeps
+    # sending arm meanwhile, but the round trip starts at the first arm the drone could take
+    est = LinkHealthEstimator("binary")
+    for k in range(110):                       # 1.1 s of "not ready"
+        est.on_state(k * 10_000, seq=k, t_ms=k * 10, armed=False, failsafe=False, ready=False)
+        est.on_pwm_written(k * 10_000 + 5_000, "arm")
+    est.on_state(1_100_000, seq=110, t_ms=1100, armed=False, failsafe=False, ready=True)
+    est.on_pwm_written(1_105_000, "arm")
+    est.on_state(1_110_000, seq=111, t_ms=1110, armed=False, failsafe=False, ready=True)
+    est.on_state(1_120_000, seq=112, t_ms=1120, armed=True, failsafe=False, ready=True)
+    assert est.rtt_ms == 15.0

@@ -86,3 +86,38 @@ def test_socket_transport_reads_what_the_server_sent():
     finally:
         t.close()
         server.close()
+
+
+def test_a_write_cut_short_is_closed_with_a_zero_before_the_next_frame():
+    import serial
+
+    from groundstation.links.transports import SerialTransport
+    from protocol.serial_frame import SerialFramer
+
+    class SlowPort:
+        def __init__(self):
+            self.wire = bytearray()
+            self.limit = None
+
+        def write(self, data):
+            if self.limit is not None:
+                self.wire += data[:self.limit]
+                self.limit = None
+                raise serial.SerialTimeoutException("write timeout")
+            self.wire += data
+            return len(data)
+
+    port = SlowPort()
+    link = SerialTransport(port, "test://")
+    framer = SerialFramer()
+    first, second = framer.encode(0x50, bytes(11)), framer.encode(0x50, bytes(range(11)))
+    port.limit = 5
+    assert link.write(first) == 0 and link.short_writes == 1
+    assert link.write(second) == len(second)
+    rx = SerialFramer()
+    rx.feed(bytes(port.wire))
+    frames = []
+    while (f := rx.next_frame()) is not None:
+        frames.append(f)
+    # only the torn frame is lost: the next one arrives whole
+    assert [f.payload for f in frames] == [bytes(range(11))]
