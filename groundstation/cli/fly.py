@@ -24,7 +24,14 @@ import time
 
 from protocol.errors import ConfigError, QuadstackError
 
-from .common import add_preset_option, nonneg_int, positive_float, write_json
+from .common import (
+    add_preset_option,
+    baud_rate,
+    nonneg_float,
+    nonneg_int,
+    positive_float,
+    write_json,
+)
 
 POLL_PERIOD_S = 0.001
 DEFAULT_PEER_TIMEOUT_S = 3.0
@@ -50,7 +57,7 @@ def register(subparsers) -> None:
                        help="a serial port, pty path, socket://HOST:PORT or loop://")
     where.add_argument("--mavlink", metavar="URL", default=None,
                        help="a MAVLink vehicle (not available yet: issue 6/7)")
-    p.add_argument("--baud", type=_baud, default=115200, metavar="N",
+    p.add_argument("--baud", type=baud_rate, default=115200, metavar="N",
                    help="serial line rate (default 115200)")
     add_preset_option(p)
     p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary",
@@ -71,7 +78,7 @@ def register(subparsers) -> None:
     p.add_argument("--headless", action="store_true", help="no screen: fly --keys")
     p.add_argument("--keys", metavar="SCRIPT", default=None,
                    help='key script, e.g. "t,space*5,w*3,h,l,wait:2.5"')
-    p.add_argument("--key-interval", type=_nonneg_float, default=1.0, metavar="S",
+    p.add_argument("--key-interval", type=nonneg_float, default=1.0, metavar="S",
                    help="seconds after each scripted key (default 1)")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="end the flight after this many seconds")
@@ -214,23 +221,3 @@ def summary_line(r: dict) -> str:
             f"(missed {link['states_missed']}), crc errors {link['crc_errors']}, "
             f"resyncs {link['resyncs']}, failsafe events {link['failsafe_events']}, "
             f"link lost {link['link_lost_events']}x, rtt {rtt}")
-
-
-def _baud(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value

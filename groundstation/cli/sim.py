@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_preset_option, nonneg_int, positive_float, write_json
+from .common import add_preset_option, nonneg_int, positive_float, probability, write_json
 
 
 def register(subparsers) -> None:
@@ -30,7 +30,7 @@ def register(subparsers) -> None:
                    help="cut the radio link for good at this time")
     p.add_argument("--failsafe-timeout", type=positive_float, default=0.5, metavar="S",
                    help="drone failsafe: motors off after this long without valid PWM")
-    p.add_argument("--serial-garble", type=_probability, default=0.0, metavar="P",
+    p.add_argument("--serial-garble", type=probability, default=0.0, metavar="P",
                    help="probability that a serial byte is replaced by garbage")
     p.add_argument("--no-latency-comp", dest="latency_comp", action="store_false",
                    help="do not predict the state over the ACK-payload delay")
@@ -74,16 +74,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json != "-":
         print(summary_line(result))
     return 0
-
-
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text!r}")
-    return value
 
 
 def _settle(value) -> str:

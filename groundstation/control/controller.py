@@ -41,11 +41,11 @@ class LqrController:
         self.design = design
         self.params = params
         self.actuation = Actuation(params)
-        self._k = design.K_state
-        self._k_act = design.K_act
         # one matrix-vector product a cycle: the gain on [state errors, applied-wrench errors]
-        self._k_x_act = None if design.K_act is None else np.hstack([design.K_state,
-                                                                     design.K_act])
+        # (just the state errors for a design without actuator states)
+        self._k = design.K_state if design.K_act is None else np.hstack([design.K_state,
+                                                                         design.K_act])
+        self._has_act = design.K_act is not None
         self._k_int = design.K_int
         self._int = np.zeros(3)
         self._limit = integrator_limit_m_s
@@ -80,11 +80,10 @@ class LqrController:
         states ignores it.
         """
         e = self.error(x, ref)
-        if self._k_act is not None:
+        if self._has_act:
             w_err = np.zeros(4) if w_applied is None else w_applied - ref.u
-            u = ref.u - self._k_x_act @ np.concatenate((e, w_err))
-        else:
-            u = ref.u - self._k @ e
+            e = np.concatenate((e, w_err))
+        u = ref.u - self._k @ e
         if self._k_int is not None:
             world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,
@@ -104,6 +103,4 @@ class LqrController:
             self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
         return pwm
 
-    @property
-    def integrator_m_s(self) -> np.ndarray:
-        return self._int.copy()
+
