@@ -131,17 +131,21 @@ class Actuation:
     def pwm_from_wrench(self, wrench) -> tuple[np.ndarray, bool]:
         """ESC pulses (int µs) realising ``wrench`` as closely as the limits allow."""
         pwm, _, saturated = self.realise(wrench)
-        return pwm, saturated
+        return np.asarray(pwm), saturated
 
-    def realise(self, wrench) -> tuple[np.ndarray, np.ndarray, bool]:
-        """(pulses, the wrench they produce once the motors settle, saturated).
+    def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
+        """(pulses as a tuple of int µs, the wrench they produce once the motors settle,
+        saturated).
 
         The produced wrench is the saturated allocation's (the ESC's 1 µs rounding, < 0.2 % of
         a rotor's thrust, is left out): what a controller that models its actuators needs.
         """
         if self.mixer is not None:
             omega_sq, saturated = self.mixer.allocate(wrench)
-            pwm = self.pwm_from_omega([math.sqrt(v) for v in omega_sq.tolist()])
+            top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+            # scalar code: the control loop calls this every cycle
+            pwm = tuple(round(lo + min(max(math.sqrt(v) / top, 0.0), 1.0) * span)
+                        for v in omega_sq.tolist())
             produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
             return pwm, produced, saturated
         w = np.asarray(wrench, dtype=float)
@@ -150,7 +154,7 @@ class Actuation:
         frac = np.empty(4)
         frac[0] = clipped[0] / self._wrench_max[0]
         frac[1:] = 0.5 + 0.5 * clipped[1:] / self._wrench_max[1:]
-        pwm = np.rint(self.pwm_min_us + frac * self._span_us).astype(int)
+        pwm = tuple(np.rint(self.pwm_min_us + frac * self._span_us).astype(int).tolist())
         return pwm, clipped, bool(np.any(clipped != w))
 
     def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
@@ -162,14 +166,18 @@ class Actuation:
 
     def command_from_pwm(self, pwm_us) -> np.ndarray:
         """What the ESCs make of the pulses: commanded rotor speed (rad/s) or wrench."""
+        return np.array(self.command_list_from_pwm(pwm_us))
+
+    def command_list_from_pwm(self, pwm_us) -> list[float]:
+        """:meth:`command_from_pwm` as a list (the plant applies it every cycle)."""
         lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
         frac = [(min(max(float(p), lo), hi) - lo) / span for p in pwm_us]
         if self.mixer is not None:
             top = self._top_rad_s
-            return np.array([f * top for f in frac])
-        wmax = self._wrench_max
-        return np.array([frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
-                                               for f, w in zip(frac[1:], wmax[1:], strict=True)])
+            return [f * top for f in frac]
+        wmax = self._wrench_max.tolist()
+        return [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
+                                      for f, w in zip(frac[1:], wmax[1:], strict=True)]
 
     def wrench_from_command(self, command) -> np.ndarray:
         """Steady-state wrench of an actuator command (after the motors have settled)."""

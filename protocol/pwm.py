@@ -62,7 +62,8 @@ class PwmCommand:
     command: str = "none"
 
     def __post_init__(self):
-        object.__setattr__(self, "pwm_us", tuple(self.pwm_us))
+        if type(self.pwm_us) is not tuple:
+            object.__setattr__(self, "pwm_us", tuple(self.pwm_us))
         if len(self.pwm_us) != 4:
             raise EncodeError(f"a PWM command has 4 pulses, not {len(self.pwm_us)}")
         if self.command not in COMMANDS:

@@ -97,7 +97,7 @@ class Plant:
 
     def apply_pwm(self, pwm_us) -> None:
         """What the ESCs do with four pulses (µs)."""
-        self.cmd[:] = self.actuation.command_from_pwm(pwm_us)
+        self.cmd[:] = self.actuation.command_list_from_pwm(pwm_us)
 
     def motors_off(self) -> None:
         self.cmd[:] = self.actuation.command_from_pwm(self.actuation.motors_off_pwm())

@@ -60,9 +60,11 @@ class LqrController:
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
         """x - x_ref with yaw wrapped and x, y rotated into the current heading frame."""
         e = np.asarray(x, float) - ref.x
-        # scalar arithmetic on Python floats: this runs every cycle
-        yaw_err, ex, ey, ez = e[YAW].item(), e[X].item(), e[Y].item(), e[Z].item()
-        e[YAW] = wrap_pi(yaw_err)
+        # scalar arithmetic on Python floats (one tolist is cheaper than four .item()): this
+        # runs every cycle
+        v = e.tolist()
+        ex, ey, ez = v[X], v[Y], v[Z]
+        e[YAW] = wrap_pi(v[YAW])
         yaw = float(x[YAW])
         c, s = math.cos(yaw), math.sin(yaw)
         lim = self._pos_limit
@@ -96,7 +98,7 @@ class LqrController:
         return u
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
-            integrate: bool = True, w_applied: np.ndarray | None = None) -> np.ndarray:
+            integrate: bool = True, w_applied: np.ndarray | None = None) -> tuple[int, ...]:
         """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated and
         the wrench the pulses produce (:attr:`realised_wrench`)."""
         pwm, self.realised_wrench, self.saturated = self.actuation.realise(

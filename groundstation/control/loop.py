@@ -91,6 +91,6 @@ class ControlLoop:
             x, applied = self.predictor.predict(x, self.actuators.in_effect(), applied)
         pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s,
                                   w_applied=applied)
-        self.last_pwm_us = tuple(pwm.tolist())
+        self.last_pwm_us = pwm
         self.actuators.advance(self.controller.realised_wrench)
         return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)

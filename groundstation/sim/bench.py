@@ -24,10 +24,20 @@ from .runner import SimOptions, run_scenario
 Row = tuple[str, float, str]
 
 
+#: Timed runs per figure; the fastest is reported (timeit's rule: the slower ones measure what
+#: else the machine was doing, not the code).
+REPEATS = 3
+
+
 def _timed(fn: Callable[[], object]) -> float:
     t0 = time.perf_counter()
     fn()
     return time.perf_counter() - t0
+
+
+def _best_of(fn: Callable[[], object], repeats: int = REPEATS) -> float:
+    """The shortest of ``repeats`` timings of ``fn`` (each call must leave ``fn`` repeatable)."""
+    return min(_timed(fn) for _ in range(repeats))
 
 
 def _hover_start():
@@ -46,13 +56,14 @@ def plant_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]
     n = int(sim_s * 1e6 / period)
 
     def fast():
+        t0 = plant.t_us
         for k in range(n):
-            plant.advance_to(10_000 + (k + 1) * period)
+            plant.advance_to(t0 + (k + 1) * period)
 
-    rtf = sim_s / _timed(fast)
+    rtf = sim_s / _best_of(fast)
     slow = NumpyPlant(params, _hover_start(), hover_command=plant.hover_command())
     steps = int(baseline_s * params.rates.plant_hz)
-    rtf_base = baseline_s / _timed(lambda: [slow.step() for _ in range(steps)])
+    rtf_base = baseline_s / _best_of(lambda: [slow.step() for _ in range(steps)])
     yield "plant_rtf", rtf, "x"
     yield "plant_rtf_numpy_baseline", rtf_base, "x"
     yield "plant_speedup", rtf / rtf_base, "ratio"
@@ -63,7 +74,8 @@ def closed_loop_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterato
     """Plant 1 kHz + LQR 100 Hz: the real ``quadgs sim`` path vs a naive numpy loop."""
     params = load_preset("kth")
     run_scenario(params, SimOptions("hover", duration_s=0.1))  # warm up
-    result = run_scenario(params, SimOptions("hover", duration_s=sim_s))
+    rtf = max(run_scenario(params, SimOptions("hover", duration_s=sim_s))["sim_rtf"]
+              for _ in range(REPEATS))
     controller = LqrController(design_lqr(params), params)
     ref = hover_reference(params, [0.0, 0.0, -2.0])
     plant = NumpyPlant(params, _hover_start())
@@ -78,10 +90,10 @@ def closed_loop_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterato
                 plant.cmd = controller.actuation.command_from_pwm(pwm)
             plant.step()
 
-    rtf_base = baseline_s / _timed(naive)
-    yield "closed_loop_rtf", result["sim_rtf"], "x"
+    rtf_base = baseline_s / _best_of(naive)
+    yield "closed_loop_rtf", rtf, "x"
     yield "closed_loop_rtf_numpy_baseline", rtf_base, "x"
-    yield "closed_loop_speedup", result["sim_rtf"] / rtf_base, "ratio"
+    yield "closed_loop_speedup", rtf / rtf_base, "ratio"
 
 
 def _rate(fn: Callable[[], object], n: int) -> float:
@@ -185,11 +197,13 @@ def _serial_delivered_hz(fmt: str, sim_s: float = 3.0) -> float:
 def full_link_figures(sim_s: float = 10.0) -> Iterator[Row]:
     """The whole stack in lockstep: drone MCU, air, ground MCU, serial, ground station."""
     params = load_preset("kth")
-    ideal = run_scenario(params, SimOptions("hover", duration_s=sim_s))
-    nrf = run_scenario(params, SimOptions("hover", duration_s=sim_s, link="nrf24"))
-    yield "full_link_closed_loop_rtf", nrf["sim_rtf"], "x"
-    yield "ideal_link_closed_loop_rtf", ideal["sim_rtf"], "x"
-    yield "full_link_cost_ratio", ideal["sim_rtf"] / nrf["sim_rtf"], "ratio"
+    ideal = max(run_scenario(params, SimOptions("hover", duration_s=sim_s))["sim_rtf"]
+                for _ in range(REPEATS))
+    nrf = max(run_scenario(params, SimOptions("hover", duration_s=sim_s, link="nrf24"))[
+        "sim_rtf"] for _ in range(REPEATS))
+    yield "full_link_closed_loop_rtf", nrf, "x"
+    yield "ideal_link_closed_loop_rtf", ideal, "x"
+    yield "full_link_cost_ratio", ideal / nrf, "ratio"
 
 
 SECTIONS: dict[str, Callable[[], Iterator[Row]]] = {
