@@ -36,44 +36,28 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
+def _number(kind: type, ok, must: str, what: str = "a number"):
+    """An argparse ``type=`` parsing ``kind`` and accepting values for which ``ok`` holds.
+
+    (quadgs has the same idea in its own CLI; the import rules keep the two programs apart.)
+    """
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {must}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
-    return value
-
-
-def _baud(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 300 <= value <= 4_000_000:
-        raise argparse.ArgumentTypeError(f"must be 300..4000000, got {text!r}")
-    return value
-
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be 0..65535, got {text!r}")
-    return value
+_positive_float = _number(float, lambda v: 0 < v < float("inf"), "a positive number")
+_probability = _number(float, lambda v: 0.0 <= v <= 1.0, "in [0, 1]")
+_baud = _number(int, lambda v: 300 <= v <= 4_000_000, "300..4000000", "an integer")
+_port = _number(int, lambda v: 0 <= v <= 65535, "0..65535", "a port number")
 
 
 def build_parser() -> _Parser:

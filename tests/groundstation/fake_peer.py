@@ -166,3 +166,32 @@ def run_lockstep(session, mcu: FakeGroundMcu, *, until_s: float, poll_us: int = 
         session.poll(t_us)
         t_us += poll_us
     return t_us
+
+
+class FakeWallClock:
+    """Stands in for the wall clock: sleeping advances it (and the fake vehicle with it).
+
+    ``interrupt_at_s``: raise KeyboardInterrupt once the clock passes each of these times (a
+    Ctrl+C); ``close_at_s``: from then on the port is gone (TransportClosedError).
+    """
+
+    def __init__(self, mcu=None, interrupt_at_s=(), close_at_s=None):
+        self.t_ns = 0
+        self.mcu = mcu
+        self.interrupts = sorted(interrupt_at_s)
+        self.close_at_s = close_at_s
+
+    def now_ns(self):
+        return self.t_ns
+
+    def sleep(self, seconds):
+        from groundstation.links.transports import TransportClosedError
+
+        self.t_ns += round(seconds * 1e9)
+        if self.mcu is not None:
+            self.mcu.step_to(self.t_ns // 1000)
+        if self.interrupts and self.t_ns >= self.interrupts[0] * 1e9:
+            self.interrupts.pop(0)
+            raise KeyboardInterrupt
+        if self.close_at_s is not None and self.t_ns >= self.close_at_s * 1e9:
+            raise TransportClosedError("fake://: peer closed the port (gone)")

@@ -8,32 +8,8 @@ import pytest
 from groundstation.cli import fly
 from groundstation.cli.main import main
 from groundstation.links import transports
-from groundstation.links.transports import TransportClosedError
 from protocol.preset import load_preset
-from tests.groundstation.fake_peer import FakeGroundMcu
-
-
-class FakeWallClock:
-    """Stands in for the wall clock: sleeping advances it (and the fake vehicle with it)."""
-
-    def __init__(self, mcu=None, interrupt_at_s=(), close_at_s=None):
-        self.t_ns = 0
-        self.mcu = mcu
-        self.interrupts = sorted(interrupt_at_s)
-        self.close_at_s = close_at_s
-
-    def now_ns(self):
-        return self.t_ns
-
-    def sleep(self, seconds):
-        self.t_ns += round(seconds * 1e9)
-        if self.mcu is not None:
-            self.mcu.step_to(self.t_ns // 1000)
-        if self.interrupts and self.t_ns >= self.interrupts[0] * 1e9:
-            self.interrupts.pop(0)
-            raise KeyboardInterrupt
-        if self.close_at_s is not None and self.t_ns >= self.close_at_s * 1e9:
-            raise TransportClosedError("fake://: peer closed the port (gone)")
+from tests.groundstation.fake_peer import FakeGroundMcu, FakeWallClock
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 
 import pytest
 
-from groundstation.links.transports import TransportClosedError
 from groundstation.loop_timing import LoopTimer, timing_line
 from groundstation.session import build_session
 from groundstation.teleop.modes import Mode
@@ -11,32 +10,13 @@ from groundstation.tui.backend import KILL_HOLD_US, LinkCut, RealtimeBackend
 from protocol.preset import load_preset
 from protocol.serial_frame import FRAME_HEARTBEAT, SerialFramer
 from protocol.serial_messages import Heartbeat
-from tests.groundstation.fake_peer import FakeGroundMcu
+from tests.groundstation.fake_peer import FakeGroundMcu, FakeWallClock
 
 PARAMS = load_preset("kth")
 
 
-class FakeWall:
-    """The backend's wall clock: each sleep advances it, and the fake vehicle with it."""
-
-    def __init__(self, mcu=None, *, close_at_s=None):
-        self.t_ns = 0
-        self.mcu = mcu
-        self.close_at_s = close_at_s
-
-    def now_ns(self):
-        return self.t_ns
-
-    def sleep(self, seconds):
-        self.t_ns += round(seconds * 1e9)
-        if self.mcu is not None:
-            self.mcu.step_to(self.t_ns // 1000)
-        if self.close_at_s is not None and self.t_ns >= self.close_at_s * 1e9:
-            raise TransportClosedError("fake://: peer closed the port (gone)")
-
-
 def backend_for(mcu, keys=None, *, wall=None, **kw):
-    wall = wall or FakeWall(mcu)
+    wall = wall or FakeWallClock(mcu)
     timer = LoopTimer(clock_ns=wall.now_ns)
     session = build_session(mcu.host, PARAMS, timer=timer, duration_s=kw.pop("duration_s", 30),
                             script=None if keys is None else parse_key_script(keys))
@@ -75,7 +55,7 @@ def test_nobody_answering_ends_with_an_error():
         def write(self, data):
             return len(data)
 
-    wall = FakeWall()
+    wall = FakeWallClock()
     session = build_session(Silent(), PARAMS)
     backend = RealtimeBackend(session, url="loop://", peer_timeout_s=1.5, clock_ns=wall.now_ns,
                               sleep=wall.sleep)
@@ -87,7 +67,7 @@ def test_nobody_answering_ends_with_an_error():
 
 def test_a_closed_port_ends_with_the_reason():
     mcu = FakeGroundMcu(PARAMS)
-    backend, wall = backend_for(mcu, "t", wall=FakeWall(mcu, close_at_s=1.0))
+    backend, wall = backend_for(mcu, "t", wall=FakeWallClock(mcu, close_at_s=1.0))
     run_thread(backend)
     assert backend.session.end_reason == "peer closed" and "peer closed" in backend.error
 
