@@ -37,7 +37,11 @@ def quadsim_command() -> list[str]:
 
 
 def start(*args: str) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([*quadsim_command(), "--vehicle", "arduino", *args], cwd=REPO,
+    # the true state as the drone's report: these tests are about the process and its
+    # transports, and the estimator's sensors would make a loaded CI core fall behind
+    # (the TUI's real-child test flies the default estimator)
+    proc = subprocess.Popen([*quadsim_command(), "--vehicle", "arduino", "--estimator", "truth",
+                             *args], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     ready, _, _ = select.select([proc.stdout], [], [], TIMEOUT_S)
