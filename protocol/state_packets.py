@@ -82,6 +82,18 @@ class StateSample:
 
 
 FIELD_NAMES = tuple(f.name for f in fields(StateSample))
+
+
+def sample_from_values(values) -> StateSample:
+    """A :class:`StateSample` from all its field values in :data:`FIELD_NAMES` order.
+
+    For the per-cycle paths (the binary decoder, a simulated drone's report): filling the
+    frozen instance's ``__dict__`` at once costs a third of the generated ``__init__``, which
+    sets 19 fields one ``object.__setattr__`` at a time.  The values are taken as given.
+    """
+    sample = object.__new__(StateSample)
+    sample.__dict__.update(zip(FIELD_NAMES, values, strict=True))
+    return sample
 STATUS_FLAGS = ("armed", "failsafe", "gnss_fix", "estimator_ok")  # bit 0 upwards
 
 
@@ -243,12 +255,10 @@ def _decode_state_binary(l_packet: bytes, q_packet: bytes) -> StateSample:
     if seq != seq_q:
         raise DecodeError(f"L seq {seq} and Q seq {seq_q} differ: not the same cycle")
     k_deg, k_rate = math.pi / 18000.0, math.pi / 1800.0
-    return StateSample(seq=seq, t_ms=t_ms, roll_rad=roll * k_deg, pitch_rad=pitch * k_deg,
-                       yaw_rad=yaw * k_deg, p_rad_s=p * k_rate, q_rad_s=q * k_rate,
-                       r_rad_s=r * k_rate, u_m_s=u / 1000, v_m_s=v / 1000, w_m_s=w / 1000,
-                       x_m=x / 1000, y_m=y / 1000, z_m=z / 1000, vbat_v=vbat / 1000,
-                       armed=bool(status & 1), failsafe=bool(status & 2),
-                       gnss_fix=bool(status & 4), estimator_ok=bool(status & 8))
+    return sample_from_values((
+        seq, t_ms, roll * k_deg, pitch * k_deg, yaw * k_deg, p * k_rate, q * k_rate,
+        r * k_rate, u / 1000, v / 1000, w / 1000, x / 1000, y / 1000, z / 1000, vbat / 1000,
+        bool(status & 1), bool(status & 2), bool(status & 4), bool(status & 8)))
 
 
 # --------------------------------------------------------------------------- ascii (§2.2)

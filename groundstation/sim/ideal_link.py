@@ -14,7 +14,7 @@ from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
 from protocol.pwm import decode_pwm
 from protocol.serial_frame import FRAME_PWM, FRAME_STATE, SerialFramer
-from protocol.state_packets import StateSample, encode_state
+from protocol.state_packets import StateSample, encode_state, sample_from_values
 
 #: The ground station's side of the ideal link: (l, q, now_us) -> PWM payload bytes or None.
 GroundHandler = Callable[[bytes, bytes, int], bytes | None]
@@ -26,11 +26,8 @@ def sample_from_truth(plant: Plant, seq: int, t_us: int) -> StateSample:
     Honestly named: this is what a perfect estimator would report, quantised only by the wire.
     """
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
-    return StateSample(seq=seq & 0xFF, t_ms=(t_us // 1000) & 0xFFFF, roll_rad=x[0],
-                       pitch_rad=x[1], yaw_rad=x[2], p_rad_s=x[3], q_rad_s=x[4], r_rad_s=x[5],
-                       u_m_s=x[6], v_m_s=x[7], w_m_s=x[8], x_m=x[9], y_m=x[10], z_m=x[11],
-                       vbat_v=plant.params.battery_v, armed=True, failsafe=False, gnss_fix=True,
-                       estimator_ok=True)
+    return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
+                               plant.params.battery_v, True, False, True, True))
 
 
 class IdealLinkVehicle:
