@@ -129,6 +129,11 @@ class ArduinoVehicle:
                               self.plant.actuation.motors_off_pwm().tolist())
 
     @property
+    def esc_pwm_us(self) -> tuple[int, ...] | None:
+        """The pulses the drone's ESCs are getting (None before its first output)."""
+        return self.drone.esc_pwm_us
+
+    @property
     def host(self):
         """The laptop's end of the USB serial line (a ByteTransport with an ``arrival`` signal)."""
         return self.line.host

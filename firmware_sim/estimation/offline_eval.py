@@ -107,19 +107,29 @@ def _rmse(err: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in np.sqrt(np.mean(err ** 2, axis=0)))
 
 
+def replay_tick(nav: Navigator, imu, baro, fixes, on_fix=None) -> None:
+    """Feed one logged tick to ``nav`` in the MCU's order: IMU, then baro, then GNSS fixes
+    (``on_fix(reading)`` after each)."""
+    nav.on_imu(imu)
+    if baro is not None:
+        nav.on_baro(baro)
+    for r in fixes:
+        nav.on_gnss(r)
+        if on_fix is not None:
+            on_fix(r)
+
+
 def run_filter(log: SensorLog, design: KfDesign) -> EvalResult:
     """Run ``design`` in a :class:`~.navigator.Navigator` over ``log``, as the MCU loop will,
     arming at ``log.arm_us``; compare with the truth."""
     nav = Navigator(NavConfig(declination_deg=log.declination_deg, design=design))
     est_pos, est_vel, raw_err = [], [], []
+    def raw_gnss_error(r):
+        if nav.armed and r.fix:
+            raw_err.append(nav.origin.gnss_ned(r)[:2] - log.gnss_truth[r.t_fix_us][:2])
+
     for t_us, imu, baro, fixes in log.ticks:
-        nav.on_imu(imu)
-        if baro is not None:
-            nav.on_baro(baro)
-        for r in fixes:
-            nav.on_gnss(r)
-            if nav.armed and r.fix:
-                raw_err.append(nav.origin.gnss_ned(r)[:2] - log.gnss_truth[r.t_fix_us][:2])
+        replay_tick(nav, imu, baro, fixes, raw_gnss_error)
         if t_us == log.arm_us:
             nav.arm()
         if nav.armed:

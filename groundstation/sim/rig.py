@@ -52,8 +52,7 @@ class SerialRig:
 
     @property
     def last_pwm_us(self) -> tuple[int, ...]:
-        drone = getattr(self.vehicle, "drone", self.vehicle)  # the MCU, or the ideal vehicle
-        pwm = drone.esc_pwm_us
+        pwm = self.vehicle.esc_pwm_us
         if pwm is not None:
             return tuple(pwm)
         # before the first command arrives the ESCs hold what the plant started with

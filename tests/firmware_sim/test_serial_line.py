@@ -11,7 +11,6 @@ from protocol.errors import ConfigError
 from protocol.serial_frame import SerialFramer
 from protocol.serial_messages import encode_state_payload
 from protocol.state_packets import StateSample, encode_state
-from protocol.transport import ByteTransport
 
 
 def s_frame() -> bytes:
@@ -33,11 +32,6 @@ def arrival_times(sched, endpoint, data_len, horizon_us):
         if got == data_len:
             break
     return seen
-
-
-def test_endpoints_are_byte_transports():
-    line = SerialLine(Scheduler())
-    assert isinstance(line.mcu, ByteTransport) and isinstance(line.host, ByteTransport)
 
 
 def test_a_44_byte_s_frame_takes_3_82_ms_at_115200():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from firmware_sim.estimation.navigator import NavConfig, Navigator
-from firmware_sim.estimation.offline_eval import simulate_sensors
+from firmware_sim.estimation.offline_eval import replay_tick, simulate_sensors
 from firmware_sim.estimation.trajectories import EllipseTrajectory
 from firmware_sim.sensors.bmp280 import Bmp280Reading
 from firmware_sim.sensors.bno055 import Bno055Reading
@@ -48,11 +48,7 @@ def test_on_the_ellipse_body_velocity_is_forward_at_2_m_s():
     log = simulate_sensors(EllipseTrajectory(), 30.0, seed=4)
     nav = Navigator(NavConfig(declination_deg=log.declination_deg))
     for t_us, reading, baro, fixes in log.ticks:
-        nav.on_imu(reading)
-        if baro is not None:
-            nav.on_baro(baro)
-        for r in fixes:
-            nav.on_gnss(r)
+        replay_tick(nav, reading, baro, fixes)
         if t_us == log.arm_us:
             nav.arm()
     x = nav.state12()
