@@ -8,6 +8,13 @@ magnitude (FIELD-NOTES: numpy 8x real time, numba thousands).
 Parameter vector ``prm`` (float64), indices below; ``alloc`` (4, 4) maps rotor speeds squared to
 the wrench; ``spin`` (4) is +1 where a rotor spins about body +z; ``ext`` (9) holds the external
 force (NED, N), external moment (FRD, N*m) and wind (NED, m/s).
+
+Every kernel is compiled eagerly, for the one signature the plant calls it with (C-contiguous
+float64 arrays), when this module is imported: from numba's cache in a few ms, or compiled on a
+cold cache.  A kernel compiled lazily at its first call would stall a real-time vehicle the first
+time that path runs (the accelerometer kernel runs only once the vehicle leaves the ground: a
+0.4 s compile there is a LINK LOST at every first take-off).  Explicit signatures also forbid a
+second, lazily compiled specialisation.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ N_PRM = 12
 E_FORCE, E_MOMENT, E_WIND = 0, 3, 6
 
 
-@njit(cache=True)
+@njit("void(f8[::1], f8[:, ::1], f8[::1], f8[::1])", cache=True)
 def wrench_of(x, alloc, prm, out):
     """Body wrench [fz, tau_x, tau_y, tau_z] from the actuator states x[12:16]."""
     if prm[P_WRENCH_MODE] > 0.5:
@@ -44,7 +51,7 @@ def wrench_of(x, alloc, prm, out):
         out[i] = acc
 
 
-@njit(cache=True)
+@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1])", cache=True)
 def derivative(x, cmd, prm, alloc, spin, ext, dx):
     """dx/dt of the 16-state model for actuator command ``cmd`` (see module docstring)."""
     roll, pitch, yaw = x[0], x[1], x[2]
@@ -127,7 +134,23 @@ def derivative(x, cmd, prm, alloc, spin, ext, dx):
     dx[11] = r20 * u + r21 * v + r22 * w
 
 
-@njit(cache=True)
+@njit("void(f8[::1], f8[::1])", cache=True)
+def _touch_down(x, contact):
+    """Rest on the ground: record the vertical speed at impact, level the body, keep yaw."""
+    roll, pitch = x[0], x[1]
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    contact[1] = -sp * x[6] + sr * cp * x[7] + cr * cp * x[8]
+    contact[2] += 1.0
+    contact[0] = 1.0
+    x[11] = 0.0
+    x[0] = 0.0
+    x[1] = 0.0
+    for i in range(3, 9):
+        x[i] = 0.0
+
+
+@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8, i8, f8[::1])", cache=True)
 def rk4_steps(x, cmd, prm, alloc, spin, ext, dt_s, n_steps, contact):
     """Advance ``x`` in place by ``n_steps`` RK4 steps of ``dt_s`` with ground contact.
 
@@ -171,23 +194,7 @@ def rk4_steps(x, cmd, prm, alloc, spin, ext, dt_s, n_steps, contact):
             _touch_down(x, contact)
 
 
-@njit(cache=True)
-def _touch_down(x, contact):
-    """Rest on the ground: record the vertical speed at impact, level the body, keep yaw."""
-    roll, pitch = x[0], x[1]
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    contact[1] = -sp * x[6] + sr * cp * x[7] + cr * cp * x[8]
-    contact[2] += 1.0
-    contact[0] = 1.0
-    x[11] = 0.0
-    x[0] = 0.0
-    x[1] = 0.0
-    for i in range(3, 9):
-        x[i] = 0.0
-
-
-@njit(cache=True)
+@njit("void(f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1])", cache=True)
 def specific_force_frd(x, prm, alloc, ext, out):
     """What an ideal accelerometer reads (FRD, m/s^2): non-gravitational force per unit mass."""
     wr = np.empty(4)
