@@ -1,8 +1,9 @@
 """The PWM command the ground sends back inside the nRF24 ACK payload (PROTOCOL.md §3).
 
-Three formats: ``"binary"`` (11 bytes, 'P'), ``"ascii"`` (15 bytes, the thesis'
-``"aaa,bbb,ccc,ddd"``) and ``"auth"`` (19 bytes, 'p': the binary fields, a strictly increasing
-u32 counter and a 4-byte HMAC-SHA256 tag).  :class:`PwmSigner` and :class:`PwmVerifier` keep the
+Three formats (:class:`~protocol.wire_format.PwmFormat`): ``"binary"`` (11 bytes, 'P'),
+``"ascii"`` (15 bytes, the thesis' ``"aaa,bbb,ccc,ddd"``) and ``"auth"`` (19 bytes, 'p': the
+binary fields, a strictly increasing u32 counter and a 4-byte HMAC-SHA256 tag), each one
+:class:`PwmCodec` in :data:`PWM_CODECS`.  :class:`PwmSigner` and :class:`PwmVerifier` keep the
 counter state of the two ends of an authenticated link.
 """
 
@@ -12,7 +13,10 @@ import hashlib
 import hmac
 import math
 import struct
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
+from typing import NoReturn
 
 from protocol.errors import (
     ChecksumError,
@@ -23,8 +27,8 @@ from protocol.errors import (
     TruncatedError,
     UnknownTypeError,
 )
+from protocol.wire_format import PwmFormat
 
-PWM_FORMATS = ("binary", "ascii", "auth")
 COMMANDS = ("none", "arm", "disarm", "kill")  # wire values 0..3
 PWM_MIN_US = 1000
 PWM_MAX_US = 2000
@@ -36,7 +40,7 @@ KEY_BINARY = b"P"
 KEY_AUTH = b"p"
 _BINARY = struct.Struct("<cB4HB")          # 'P' seq pulse*4 command
 _AUTH_BODY = struct.Struct("<cB4HBI")      # 'p' seq pulse*4 command counter; then the tag
-PAYLOAD_LENGTHS = {"binary": _BINARY.size, "ascii": 15, "auth": _AUTH_BODY.size + TAG_LEN}
+_BINARY_LEN = PwmFormat.BINARY.payload_length
 
 
 class ReplayError(FieldRangeError):
@@ -91,8 +95,12 @@ def _pulse(value: float, lo: int, hi: int) -> int:
 def _binary_fields(cmd: PwmCommand) -> tuple:
     if cmd.seq is None:
         raise EncodeError("the binary PWM format needs the seq of the state it answers")
-    pulses = [_pulse(p, PWM_MIN_US, PWM_MAX_US) for p in cmd.pwm_us]
-    return (int(cmd.seq) & 0xFF, *pulses, COMMANDS.index(cmd.command))
+    # four pulses, as PwmCommand checks; unrolled because the control loop encodes every cycle
+    p0, p1, p2, p3 = cmd.pwm_us
+    lo, hi = PWM_MIN_US, PWM_MAX_US
+    p0, p1, p2, p3 = _pulse(p0, lo, hi), _pulse(p1, lo, hi), _pulse(p2, lo, hi), \
+        _pulse(p3, lo, hi)
+    return int(cmd.seq) & 0xFF, p0, p1, p2, p3, COMMANDS.index(cmd.command)
 
 
 def _command_from_fields(seq: int, pulses: tuple, command: int) -> PwmCommand:
@@ -104,9 +112,9 @@ def _command_from_fields(seq: int, pulses: tuple, command: int) -> PwmCommand:
     return PwmCommand(seq=seq, pwm_us=pulses, command=COMMANDS[command])
 
 
-def _check_length(payload: bytes, fmt: str) -> None:
-    if len(payload) != PAYLOAD_LENGTHS[fmt]:
-        raise TruncatedError(f"{fmt} PWM payload must be {PAYLOAD_LENGTHS[fmt]} bytes, "
+def _check_length(payload: bytes, fmt: PwmFormat) -> None:
+    if len(payload) != fmt.payload_length:
+        raise TruncatedError(f"{fmt} PWM payload must be {fmt.payload_length} bytes, "
                              f"not {len(payload)}")
 
 
@@ -120,58 +128,49 @@ def _tag(key: bytes, body: bytes) -> bytes:
     return hmac.digest(key, body, hashlib.sha256)[:TAG_LEN]
 
 
-def _encode_ascii(cmd: PwmCommand) -> bytes:
+def _encode_binary(cmd: PwmCommand, key: bytes | None, counter: int | None) -> bytes:
+    return _BINARY.pack(KEY_BINARY, *_binary_fields(cmd))
+
+
+def _decode_binary(payload: bytes, key: bytes | None) -> PwmCommand:
+    if len(payload) != _BINARY_LEN:
+        _check_length(payload, PwmFormat.BINARY)
+    if payload[:1] != KEY_BINARY:
+        raise UnknownTypeError(f"binary PWM payload must start with 'P', not "
+                               f"{bytes(payload[:1])!r}")
+    _, seq, p0, p1, p2, p3, command = _BINARY.unpack(payload)
+    return _command_from_fields(seq, (p0, p1, p2, p3), command)
+
+
+def _encode_ascii(cmd: PwmCommand, key: bytes | None, counter: int | None) -> bytes:
     if cmd.command != "none":
         raise EncodeError(f"the ascii PWM format cannot carry the command {cmd.command!r}")
     values = [_pulse(p, PWM_MIN_US, PWM_MIN_US + 999) - PWM_MIN_US for p in cmd.pwm_us]
     return ",".join(f"{v:03d}" for v in values).encode("ascii")
 
 
-def _decode_ascii(payload: bytes) -> PwmCommand:
-    _check_length(payload, "ascii")
+def _decode_ascii(payload: bytes, key: bytes | None) -> PwmCommand:
+    _check_length(payload, PwmFormat.ASCII)
     parts = bytes(payload).split(b",")
     if len(parts) != 4 or not all(len(p) == 3 and p.isdigit() for p in parts):
         raise DecodeError(f"ascii PWM payload {bytes(payload)!r} is not 'aaa,bbb,ccc,ddd'")
     return PwmCommand(seq=None, pwm_us=tuple(PWM_MIN_US + int(p) for p in parts))
 
 
-def encode_pwm(cmd: PwmCommand, fmt: str = "binary", *, key: bytes | None = None,
-               counter: int | None = None) -> bytes:
-    """Encode a PWM command as an ACK payload; pulses saturate to the format's range.
+def _encode_auth(cmd: PwmCommand, key: bytes | None, counter: int | None) -> bytes:
+    key = _check_key(key)
+    if counter is None or not 0 <= counter <= COUNTER_MAX:
+        raise EncodeError(f"the auth PWM counter must be 0..2^32-1, not {counter!r}")
+    body = _AUTH_BODY.pack(KEY_AUTH, *_binary_fields(cmd), counter)
+    return body + _tag(key, body)
 
-    Parameters
-    ----------
-    cmd : PwmCommand
-    fmt : str
-        ``"binary"``, ``"ascii"`` or ``"auth"``.
-    key : bytes, optional
-        The 32-byte key (``"auth"`` only).
-    counter : int, optional
-        The u32 counter, strictly increasing per key (``"auth"`` only); :class:`PwmSigner`
-        keeps it for you.
 
-    Raises
-    ------
-    EncodeError
-        No seq (binary, auth), a NaN pulse, a command ascii cannot carry, a bad counter.
-    ConfigError
-        A missing or malformed key.
-    """
-    if fmt == "binary":
-        return _BINARY.pack(KEY_BINARY, *_binary_fields(cmd))
-    if fmt == "ascii":
-        return _encode_ascii(cmd)
-    if fmt == "auth":
-        key = _check_key(key)
-        if counter is None or not 0 <= counter <= COUNTER_MAX:
-            raise EncodeError(f"the auth PWM counter must be 0..2^32-1, not {counter!r}")
-        body = _AUTH_BODY.pack(KEY_AUTH, *_binary_fields(cmd), counter)
-        return body + _tag(key, body)
-    raise EncodeError(f"PWM format must be one of {PWM_FORMATS}, not {fmt!r}")
+def _decode_auth(payload: bytes, key: bytes | None) -> PwmCommand:
+    return decode_pwm_auth(payload, key).command
 
 
 def _check_auth_framing(payload: bytes) -> None:
-    _check_length(payload, "auth")
+    _check_length(payload, PwmFormat.AUTH)
     if payload[:1] != KEY_AUTH:
         raise UnknownTypeError(f"authenticated PWM payload must start with 'p', not "
                                f"{bytes(payload[:1])!r}")
@@ -203,29 +202,85 @@ def decode_pwm_auth(payload: bytes, key: bytes) -> SignedPwm:
     return unpack_pwm_auth(payload)
 
 
-def decode_pwm(payload: bytes, fmt: str = "binary", *, key: bytes | None = None) -> PwmCommand:
+@dataclass(frozen=True)
+class PwmCodec:
+    """One PWM payload format's encoder and decoder.
+
+    Attributes
+    ----------
+    encode : callable
+        ``encode(cmd, key, counter) -> bytes``; pulses saturate to the format's range.
+    decode : callable
+        ``decode(payload, key) -> PwmCommand``.
+    """
+
+    encode: Callable[[PwmCommand, bytes | None, int | None], bytes]
+    decode: Callable[[bytes, bytes | None], PwmCommand]
+
+
+#: The codec of each PWM format: a new format is one entry here (and one in PwmFormat).
+PWM_CODECS: Mapping[PwmFormat, PwmCodec] = MappingProxyType({
+    PwmFormat.BINARY: PwmCodec(_encode_binary, _decode_binary),
+    PwmFormat.ASCII: PwmCodec(_encode_ascii, _decode_ascii),
+    PwmFormat.AUTH: PwmCodec(_encode_auth, _decode_auth),
+})
+
+
+def _unknown_format(fmt, error: type[Exception]) -> NoReturn:
+    """Raise ``error`` for a value that names no PWM format."""
+    PwmFormat.parse(fmt, error=error)
+    raise AssertionError(f"no PWM codec for {fmt!r}")  # a format without its entry
+
+
+# The lookups are inlined (not a helper call): encode_pwm and decode_pwm run every cycle.
+
+def encode_pwm(cmd: PwmCommand, fmt: PwmFormat | str = PwmFormat.BINARY, *,
+               key: bytes | None = None, counter: int | None = None) -> bytes:
+    """Encode a PWM command as an ACK payload; pulses saturate to the format's range.
+
+    Parameters
+    ----------
+    cmd : PwmCommand
+    fmt : PwmFormat or str
+        ``"binary"``, ``"ascii"`` or ``"auth"``.
+    key : bytes, optional
+        The 32-byte key (``"auth"`` only).
+    counter : int, optional
+        The u32 counter, strictly increasing per key (``"auth"`` only); :class:`PwmSigner`
+        keeps it for you.
+
+    Raises
+    ------
+    EncodeError
+        No seq (binary, auth), a NaN pulse, a command ascii cannot carry, a bad counter, or
+        ``fmt`` names no format.
+    ConfigError
+        A missing or malformed key.
+    """
+    try:
+        codec = PWM_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, EncodeError)
+    return codec.encode(cmd, key, counter)
+
+
+def decode_pwm(payload: bytes, fmt: PwmFormat | str = PwmFormat.BINARY, *,
+               key: bytes | None = None) -> PwmCommand:
     """Decode an ACK payload into a :class:`PwmCommand`.
 
     Raises
     ------
     TruncatedError, UnknownTypeError, FieldRangeError, DecodeError, ChecksumError
         Wrong length, wrong key byte, a pulse outside 1000..2000 or a command above 3, a
-        malformed ascii payload, a bad authentication tag.
+        malformed ascii payload, a bad authentication tag, or ``fmt`` names no format.
     ConfigError
         ``"auth"`` without a valid key.
     """
-    if fmt == "binary":
-        _check_length(payload, "binary")
-        if payload[:1] != KEY_BINARY:
-            raise UnknownTypeError(f"binary PWM payload must start with 'P', not "
-                                   f"{bytes(payload[:1])!r}")
-        _, seq, *pulses, command = _BINARY.unpack(payload)
-        return _command_from_fields(seq, tuple(pulses), command)
-    if fmt == "ascii":
-        return _decode_ascii(payload)
-    if fmt == "auth":
-        return decode_pwm_auth(payload, key).command
-    raise DecodeError(f"PWM format must be one of {PWM_FORMATS}, not {fmt!r}")
+    try:
+        codec = PWM_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, DecodeError)
+    return codec.decode(payload, key)
 
 
 class PwmSigner:
@@ -247,7 +302,7 @@ class PwmSigner:
         """Encode ``cmd`` in the ``"auth"`` format with the next counter."""
         if self.last_counter >= COUNTER_MAX:
             raise EncodeError("the PWM counter is exhausted for this key: use a new key")
-        payload = encode_pwm(cmd, "auth", key=self._key, counter=self.last_counter + 1)
+        payload = encode_pwm(cmd, PwmFormat.AUTH, key=self._key, counter=self.last_counter + 1)
         self.last_counter += 1
         return payload
 

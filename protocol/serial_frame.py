@@ -17,7 +17,6 @@ from types import MappingProxyType
 
 from cobs import cobs
 
-from protocol import pwm, state_packets
 from protocol.errors import (
     ChecksumError,
     DecodeError,
@@ -25,6 +24,7 @@ from protocol.errors import (
     TruncatedError,
     UnknownTypeError,
 )
+from protocol.wire_format import PwmFormat, WireFormat
 
 FRAME_STATE = 0x53      # 'S'  MCU → laptop: packet L then packet Q
 FRAME_PWM = 0x50        # 'P'  laptop → MCU: the ACK payload to queue
@@ -44,8 +44,8 @@ ERROR_TEXT_MAX = 32
 #: Allowed payload lengths per frame type; a frame of a known type with another length is
 #: dropped as ``bad_payload``.
 PAYLOAD_LENGTHS: Mapping[int, frozenset[int]] = MappingProxyType({
-    FRAME_STATE: frozenset(sum(lengths) for lengths in state_packets.PACKET_LENGTHS.values()),
-    FRAME_PWM: frozenset(pwm.PAYLOAD_LENGTHS.values()),
+    FRAME_STATE: frozenset(fmt.state_payload_length for fmt in WireFormat),
+    FRAME_PWM: frozenset(fmt.payload_length for fmt in PwmFormat),
     FRAME_TELEMETRY: frozenset({TELEMETRY_LEN}),
     FRAME_HEARTBEAT: frozenset({HEARTBEAT_LEN}),
     FRAME_ERROR: frozenset(range(1, 2 + ERROR_TEXT_MAX)),

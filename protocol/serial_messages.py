@@ -30,10 +30,11 @@ from protocol.serial_frame import (
     FRAME_TELEMETRY,
     Frame,
 )
+from protocol.wire_format import PwmFormat, WireFormat
 
 PROTOCOL_VERSION = 1
 ROLES = ("laptop", "ground_mcu")        # wire values 0, 1
-HEARTBEAT_FORMATS = ("ascii", "binary")  # wire values 0, 1
+_HEARTBEAT_FORMATS = {fmt.heartbeat_code: fmt for fmt in WireFormat}
 
 _U32_MAX = (1 << 32) - 1
 
@@ -88,24 +89,23 @@ class Heartbeat:
         ``"laptop"`` or ``"ground_mcu"``.
     version : int
         Protocol version (u8); this document is version 1.
-    format : str
-        The state/PWM format the sender is configured for, ``"ascii"`` or ``"binary"``.
+    format : WireFormat or str
+        The state/PWM format the sender is configured for, ``"ascii"`` or ``"binary"``
+        (decoded heartbeats give a :class:`~protocol.wire_format.WireFormat`).
     """
 
     frame_type: ClassVar[int] = FRAME_HEARTBEAT
 
     role: str
     version: int = PROTOCOL_VERSION
-    format: str = "binary"
+    format: WireFormat | str = WireFormat.BINARY
 
     def encode(self) -> bytes:
         if self.role not in ROLES:
             raise EncodeError(f"heartbeat role must be one of {ROLES}, not {self.role!r}")
-        if self.format not in HEARTBEAT_FORMATS:
-            raise EncodeError(f"heartbeat format must be one of {HEARTBEAT_FORMATS}, "
-                              f"not {self.format!r}")
+        fmt = WireFormat.parse(self.format, error=EncodeError, what="heartbeat format")
         return bytes([ROLES.index(self.role), _uint(self.version, 0xFF, "version"),
-                      HEARTBEAT_FORMATS.index(self.format)])
+                      fmt.heartbeat_code])
 
     @classmethod
     def decode(cls, payload: bytes) -> Heartbeat:
@@ -113,9 +113,10 @@ class Heartbeat:
         role, version, fmt = payload
         if role >= len(ROLES):
             raise FieldRangeError(f"heartbeat role {role} is not 0 (laptop) or 1 (ground MCU)")
-        if fmt >= len(HEARTBEAT_FORMATS):
-            raise FieldRangeError(f"heartbeat format {fmt} is not 0 (ascii) or 1 (binary)")
-        return cls(ROLES[role], version, HEARTBEAT_FORMATS[fmt])
+        if fmt not in _HEARTBEAT_FORMATS:
+            raise FieldRangeError(f"heartbeat format {fmt} is not " + " or ".join(
+                f"{code} ({name})" for code, name in sorted(_HEARTBEAT_FORMATS.items())))
+        return cls(ROLES[role], version, _HEARTBEAT_FORMATS[fmt])
 
 
 @dataclass(frozen=True)
@@ -143,16 +144,17 @@ class ErrorReport:
         return cls(payload[0], text.decode("ascii"))
 
 
-def state_payload_format(payload: bytes) -> str:
+def state_payload_format(payload: bytes) -> WireFormat:
     """The state format ('binary' or 'ascii') an 'S' payload's length implies."""
-    for fmt, lengths in state_packets.PACKET_LENGTHS.items():
-        if len(payload) == sum(lengths):
-            return fmt
-    raise TruncatedError(f"a state payload of {len(payload)} bytes is neither binary "
-                         f"(39) nor ascii (53)")
+    fmt = WireFormat.of_state_payload(payload)
+    if fmt is None:
+        known = " nor ".join(f"{f} ({f.state_payload_length})" for f in WireFormat)
+        raise TruncatedError(f"a state payload of {len(payload)} bytes is neither {known}")
+    return fmt
 
 
-def split_state_payload(payload: bytes, fmt: str | None = None) -> tuple[bytes, bytes]:
+def split_state_payload(payload: bytes,
+                        fmt: WireFormat | str | None = None) -> tuple[bytes, bytes]:
     """Split an 'S' payload into packets L and Q (format inferred from the length if None).
 
     Raises
@@ -161,11 +163,14 @@ def split_state_payload(payload: bytes, fmt: str | None = None) -> tuple[bytes, 
         A length that is not the format's L + Q.
     UnknownTypeError
         The packets do not start with 'L' and 'Q'.
+    DecodeError
+        ``fmt`` names no format.
     """
-    fmt = state_payload_format(payload) if fmt is None else fmt
-    if fmt not in state_packets.PACKET_LENGTHS:
-        raise DecodeError(f"state format must be 'binary' or 'ascii', not {fmt!r}")
-    len_l, len_q = state_packets.PACKET_LENGTHS[fmt]
+    if fmt is None:
+        fmt = state_payload_format(payload)
+    else:
+        fmt = WireFormat.parse(fmt, error=DecodeError)
+    len_l, len_q = fmt.state_packet_lengths
     if len(payload) != len_l + len_q:
         raise TruncatedError(f"a {fmt} state payload is {len_l + len_q} bytes, "
                              f"not {len(payload)}")
@@ -185,12 +190,15 @@ def encode_state_payload(packet_l: bytes, packet_q: bytes) -> bytes:
     return payload
 
 
-def pwm_payload_format(payload: bytes) -> str:
+_PWM_FORMAT_OF_LENGTH = {fmt.payload_length: fmt for fmt in PwmFormat}
+
+
+def pwm_payload_format(payload: bytes) -> PwmFormat:
     """The PWM format ('binary', 'ascii' or 'auth') a 'P' payload's length implies."""
-    for fmt, length in pwm.PAYLOAD_LENGTHS.items():
-        if len(payload) == length:
-            return fmt
-    raise TruncatedError(f"a PWM payload of {len(payload)} bytes is no known format")
+    fmt = _PWM_FORMAT_OF_LENGTH.get(len(payload))
+    if fmt is None:
+        raise TruncatedError(f"a PWM payload of {len(payload)} bytes is no known format")
+    return fmt
 
 
 _MESSAGE_TYPES = {cls.frame_type: cls for cls in (LinkTelemetry, Heartbeat, ErrorReport)}

@@ -1,9 +1,12 @@
 """The drone's state as two radio packets, 'L' then 'Q' (PROTOCOL.md §2).
 
-Two formats carry the same :class:`StateSample`: ``"binary"`` (default, fixed-point integers,
-§2.1) and ``"ascii"`` (the KTH thesis' printf fields, §2.2, which carry no seq, clock, x, y,
-battery or flags).  Encoders saturate values that do not fit; decoders are strict and raise only
-:mod:`protocol.errors` errors.
+Two formats carry the same :class:`StateSample` (:class:`~protocol.wire_format.WireFormat`):
+``"binary"`` (default, fixed-point integers, §2.1) and ``"ascii"`` (the KTH thesis' printf
+fields, §2.2, which carry no seq, clock, x, y, battery or flags).  Encoders saturate values that
+do not fit; decoders are strict and raise only :mod:`protocol.errors` errors.
+
+Each format is one :class:`StateCodec` in :data:`STATE_CODECS`; the public functions look the
+format up there, so they take a :class:`~protocol.wire_format.WireFormat` or its string.
 
 The single-packet decoders :func:`decode_l` and :func:`decode_q` return the :class:`StateSample`
 fields one packet carries, so a receiver can look at one packet at a time.
@@ -15,7 +18,10 @@ import math
 import operator
 import re
 import struct
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
+from types import MappingProxyType
+from typing import NoReturn
 
 from protocol.errors import (
     DecodeError,
@@ -24,11 +30,11 @@ from protocol.errors import (
     TruncatedError,
     UnknownTypeError,
 )
-
-FORMATS = ("binary", "ascii")
+from protocol.wire_format import WireFormat
 
 #: Packet lengths in bytes per format: (L, Q).
-PACKET_LENGTHS = {"binary": (17, 22), "ascii": (25, 28)}
+PACKET_LENGTHS: Mapping[WireFormat, tuple[int, int]] = MappingProxyType(
+    {fmt: fmt.state_packet_lengths for fmt in WireFormat})
 
 KEY_L = b"L"
 KEY_Q = b"Q"
@@ -94,12 +100,9 @@ def sample_from_values(values) -> StateSample:
     sample = object.__new__(StateSample)
     sample.__dict__.update(zip(FIELD_NAMES, values, strict=True))
     return sample
+
+
 STATUS_FLAGS = ("armed", "failsafe", "gnss_fix", "estimator_ok")  # bit 0 upwards
-
-
-def _check_format(fmt: str, error: type[Exception] = EncodeError) -> None:
-    if fmt not in FORMATS:
-        raise error(f"state format must be 'binary' or 'ascii', not {fmt!r}")
 
 
 def _check_packet(data: bytes, key: bytes, length: int, what: str) -> None:
@@ -245,8 +248,10 @@ def _decode_q_binary(data: bytes) -> dict:
 
 def _decode_state_binary(l_packet: bytes, q_packet: bytes) -> StateSample:
     # one pass, no intermediate dicts: the ground station decodes every cycle
-    _check_packet(l_packet, KEY_L, _L_BIN.size, "binary")
-    _check_packet(q_packet, KEY_Q, _Q_BIN.size, "binary")
+    if len(l_packet) != _L_BIN.size or l_packet[:1] != KEY_L or len(q_packet) != _Q_BIN.size \
+            or q_packet[:1] != KEY_Q:
+        _check_packet(l_packet, KEY_L, _L_BIN.size, "binary")  # raise the precise error
+        _check_packet(q_packet, KEY_Q, _Q_BIN.size, "binary")
     _, seq, t_ms, roll, pitch, yaw, p, q, r, status = _L_BIN.unpack(l_packet)
     _, seq_q, u, v, w, x, y, z, vbat = _Q_BIN.unpack(q_packet)
     if not (-_ANGLE_LIMIT <= roll <= _ANGLE_LIMIT and -_ANGLE_LIMIT <= pitch <= _ANGLE_LIMIT
@@ -340,58 +345,116 @@ def _decode_ascii_packet(data: bytes, key: bytes, layout: tuple[_AsciiField, ...
     return out
 
 
-# --------------------------------------------------------------------------- public API
+def _encode_ascii(s: StateSample) -> tuple[bytes, bytes]:
+    return _encode_ascii_packet(KEY_L, _ASCII_L, s), _encode_ascii_packet(KEY_Q, _ASCII_Q, s)
 
-def decode_l(data: bytes, fmt: str = "binary") -> dict:
+
+def _decode_l_ascii(data: bytes) -> dict:
+    return _decode_ascii_packet(data, KEY_L, _ASCII_L)
+
+
+def _decode_q_ascii(data: bytes) -> dict:
+    return _decode_ascii_packet(data, KEY_Q, _ASCII_Q)
+
+
+def _decode_state_ascii(l_packet: bytes, q_packet: bytes) -> StateSample:
+    # no seq in ascii: any L and Q make a pair (the ground MCU pairs them by key alone)
+    return StateSample(**(_decode_l_ascii(l_packet) | _decode_q_ascii(q_packet)))
+
+
+# --------------------------------------------------------------------------- formats
+
+@dataclass(frozen=True)
+class StateCodec:
+    """One wire format's encoder and decoders of the two state packets.
+
+    Attributes
+    ----------
+    encode : callable
+        ``encode(sample) -> (L, Q)``; out-of-range values saturate.
+    decode_l, decode_q : callable
+        ``decode_l(data) -> dict``: the :class:`StateSample` fields one packet carries.
+    decode : callable
+        ``decode(l_packet, q_packet) -> StateSample``: one cycle's pair.
+    """
+
+    encode: Callable[[StateSample], tuple[bytes, bytes]]
+    decode_l: Callable[[bytes], dict]
+    decode_q: Callable[[bytes], dict]
+    decode: Callable[[bytes, bytes], StateSample]
+
+
+#: The codec of each wire format: a new format is one entry here (and one in WireFormat).
+STATE_CODECS: Mapping[WireFormat, StateCodec] = MappingProxyType({
+    WireFormat.BINARY: StateCodec(_encode_binary, _decode_l_binary, _decode_q_binary,
+                                  _decode_state_binary),
+    WireFormat.ASCII: StateCodec(_encode_ascii, _decode_l_ascii, _decode_q_ascii,
+                                 _decode_state_ascii),
+})
+
+
+def _unknown_format(fmt, error: type[Exception]) -> NoReturn:
+    """Raise ``error`` for a value that names no wire format."""
+    WireFormat.parse(fmt, error=error)
+    raise AssertionError(f"no state codec for {fmt!r}")  # a format without its entry
+
+
+# --------------------------------------------------------------------------- public API
+# The lookups are inlined (not a helper call): encode_state and decode_state run every cycle.
+
+def decode_l(data: bytes, fmt: WireFormat | str = WireFormat.BINARY) -> dict:
     """Decode one 'L' packet into the :class:`StateSample` fields it carries.
 
     Raises
     ------
     TruncatedError, UnknownTypeError, FieldRangeError, DecodeError
-        Wrong length, wrong key, a field out of range, a malformed ascii field.
+        Wrong length, wrong key, a field out of range, a malformed ascii field, or ``fmt``
+        names no format.
     """
-    _check_format(fmt, DecodeError)
-    if fmt == "binary":
-        return _decode_l_binary(data)
-    return _decode_ascii_packet(data, KEY_L, _ASCII_L)
+    try:
+        codec = STATE_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, DecodeError)
+    return codec.decode_l(data)
 
 
-def decode_q(data: bytes, fmt: str = "binary") -> dict:
+def decode_q(data: bytes, fmt: WireFormat | str = WireFormat.BINARY) -> dict:
     """Decode one 'Q' packet into the :class:`StateSample` fields it carries (as decode_l)."""
-    _check_format(fmt, DecodeError)
-    if fmt == "binary":
-        return _decode_q_binary(data)
-    return _decode_ascii_packet(data, KEY_Q, _ASCII_Q)
+    try:
+        codec = STATE_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, DecodeError)
+    return codec.decode_q(data)
 
 
-def encode_state(sample: StateSample, fmt: str = "binary") -> tuple[bytes, bytes]:
+def encode_state(sample: StateSample,
+                 fmt: WireFormat | str = WireFormat.BINARY) -> tuple[bytes, bytes]:
     """Encode one cycle's state as packets ``(L, Q)``; out-of-range values saturate.
 
     Raises
     ------
     EncodeError
-        A field the format needs is missing or NaN, or an angle is infinite.
+        A field the format needs is missing or NaN, an angle is infinite, or ``fmt`` names no
+        format.
     """
-    _check_format(fmt)
-    if fmt == "binary":
-        return _encode_binary(sample)
-    return (_encode_ascii_packet(KEY_L, _ASCII_L, sample),
-            _encode_ascii_packet(KEY_Q, _ASCII_Q, sample))
+    try:
+        codec = STATE_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, EncodeError)
+    return codec.encode(sample)
 
 
-def decode_state(l_packet: bytes, q_packet: bytes, fmt: str = "binary") -> StateSample:
+def decode_state(l_packet: bytes, q_packet: bytes,
+                 fmt: WireFormat | str = WireFormat.BINARY) -> StateSample:
     """Decode the two packets of one cycle.
 
     Raises
     ------
     DecodeError
-        Either packet is malformed, or (binary) their seq differ.
+        Either packet is malformed, (binary) their seq differ, or ``fmt`` names no format.
     """
-    if fmt == "binary":
-        return _decode_state_binary(l_packet, q_packet)
-    half_l = decode_l(l_packet, fmt)
-    half_q = decode_q(q_packet, fmt)
-    if half_l.get("seq") != half_q.get("seq"):
-        raise DecodeError(f"L seq {half_l['seq']} and Q seq {half_q['seq']} differ: "
-                          "not the same cycle")
-    return StateSample(**(half_l | half_q))
+    try:
+        codec = STATE_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, DecodeError)
+    return codec.decode(l_packet, q_packet)
