@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from protocol.errors import ConfigError, QuadstackError
+from protocol.wire_format import WireFormat
 
 EXIT_USAGE = 2
 VEHICLES = ("arduino", "pixhawk")
@@ -73,7 +74,8 @@ def build_parser() -> _Parser:
     p.add_argument("--loss", default="none", metavar="MODEL",
                    help="air loss model: none | iid:p=P | ber:B | ge:p_good=..,p_bad=..,"
                         "good_ms=..,bad_ms=..")
-    p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary")
+    p.add_argument("--format", dest="fmt", choices=[fmt.value for fmt in WireFormat],
+                   default=WireFormat.BINARY.value)
     p.add_argument("--estimator", choices=("kf", "kth-kf", "truth"), default="kf",
                    help="what the drone reports: its Kalman filter on simulated BNO055, "
                         "BMP280 and GNSS (default), the KTH thesis's filter, or the true "
@@ -120,7 +122,7 @@ def _check(args: argparse.Namespace) -> None:
         if args.pty or args.serial or args.tcp is not None:
             raise UsageError("quadsim: --lockstep runs the vehicle alone; it cannot bridge a "
                              "real-time peer (drop --pty/--serial/--tcp)")
-    if args.pwm_key is not None and args.fmt != "binary":
+    if args.pwm_key is not None and WireFormat(args.fmt).signed_pwm_format is None:
         raise UsageError("quadsim: --pwm-key needs --format binary")
 
 

@@ -17,6 +17,7 @@ from protocol.errors import (
     UnknownTypeError,
 )
 from protocol.pwm import KEY_BINARY, PwmCommand, PwmVerifier, ReplayError, decode_pwm
+from protocol.wire_format import WireFormat
 
 #: Reject causes, in the order they are checked (subclasses before their bases).
 REJECT_CAUSES = ("unauthenticated", "replay", "tag", "length", "key", "range", "malformed")
@@ -29,11 +30,12 @@ class AckPayloadDecoder:
 
     Parameters
     ----------
-    fmt : str
-        ``"binary"`` or ``"ascii"``, the link's format.
+    fmt : WireFormat or str
+        The link's format.
     auth_key : bytes, optional
         A 32-byte key: only authenticated payloads ('p', PROTOCOL.md §3) are accepted, with a
-        good tag and a counter above the last accepted one.  Needs the binary format.
+        good tag and a counter above the last accepted one.  Needs a format that has an
+        authenticated PWM payload (binary).
 
     Attributes
     ----------
@@ -43,11 +45,13 @@ class AckPayloadDecoder:
         Payloads refused, by cause (:data:`REJECT_CAUSES`).
     """
 
-    def __init__(self, fmt: str = "binary", auth_key: bytes | None = None):
-        if auth_key is not None and fmt != "binary":
+    def __init__(self, fmt: WireFormat | str = WireFormat.BINARY,
+                 auth_key: bytes | None = None):
+        self.fmt = WireFormat.parse(fmt, error=ConfigError, what="format", source="drone",
+                                    key="fmt")
+        if auth_key is not None and self.fmt.signed_pwm_format is None:
             raise ConfigError("authenticated PWM payloads need the binary format",
                               source="drone", key="auth_key")
-        self.fmt = fmt
         self._verifier = PwmVerifier(auth_key) if auth_key is not None else None
         self.valid = 0
         self.rejected = dict.fromkeys(REJECT_CAUSES, 0)
@@ -65,7 +69,7 @@ class AckPayloadDecoder:
                     return None
                 cmd = self._verifier.verify(payload)
             else:
-                cmd = decode_pwm(payload, self.fmt)
+                cmd = decode_pwm(payload, self.fmt.pwm_format)
         except DecodeError as exc:
             self.rejected[_cause(exc)] += 1
             return None

@@ -34,6 +34,7 @@ from firmware_sim.scheduler import Handle, Scheduler
 from protocol.errors import ConfigError
 from protocol.pwm import PwmCommand
 from protocol.state_packets import StateSample, encode_state
+from protocol.wire_format import WireFormat
 
 DRONE_TO_GROUND = b"QGND1"
 LOOP_PRIORITY = 10
@@ -48,8 +49,8 @@ class DroneConfig:
     ----------
     period_us : int
         MCU loop period (the preset's ``rates.mcu_period_us``; 10 000 µs for kth).
-    fmt : str
-        State and PWM format, ``"binary"`` or ``"ascii"``.
+    fmt : WireFormat or str
+        State and PWM format, ``"binary"`` or ``"ascii"`` (kept as a WireFormat).
     failsafe_timeout_us : int
         No valid PWM for this long → motors off, FAILSAFE (latched).
     armed : bool
@@ -67,7 +68,7 @@ class DroneConfig:
     """
 
     period_us: int
-    fmt: str = "binary"
+    fmt: WireFormat | str = WireFormat.BINARY
     failsafe_timeout_us: int = 500_000
     armed: bool = False
     vbat_v: float = 14.8
@@ -79,9 +80,8 @@ class DroneConfig:
         if self.period_us <= 0:
             raise ConfigError(f"MCU period must be positive, got {self.period_us} µs",
                               source="drone", key="period_us")
-        if self.fmt not in ("binary", "ascii"):
-            raise ConfigError(f"format must be 'binary' or 'ascii', not {self.fmt!r}",
-                              source="drone", key="fmt")
+        object.__setattr__(self, "fmt", WireFormat.parse(
+            self.fmt, error=ConfigError, what="format", source="drone", key="fmt"))
         if self.compute_us < 0:
             raise ConfigError("compute time cannot be negative", source="drone",
                               key="compute_us")

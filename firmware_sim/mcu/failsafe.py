@@ -8,11 +8,12 @@ Rules:
 * every *valid* PWM payload moves the deadline to ``now + timeout`` (invalid ones do not);
 * armed and past the deadline → FAILSAFE: motors off, disarmed, latched.  A disarmed drone has
   its motors off already, so an idle drone on the ground never "fails safe";
-* binary/auth: command ``arm`` arms (and clears a latched failsafe), ``disarm`` and ``kill``
+* a format with a command byte (binary, and the authenticated payloads of a binary link):
+  command ``arm`` arms (and clears a latched failsafe), ``disarm`` and ``kill``
   disarm (a failsafe stays latched through them);
 * a pre-arm check (``arm_allowed=False``, e.g. no GNSS fix yet) refuses an arm, counted in
   ``record.arm_refused``; the ground station keeps asking until the drone reports armed;
-* ascii has no command byte: the drone arms, at power-up and out of a failsafe alike, on a
+* without a command byte (ascii) the drone arms, at power-up and out of a failsafe alike, on a
   *rise* (any pulse above 1000 µs) that follows at least 1 s of valid all-000 payloads without a
   gap (a failsafe deadline passing counts as a gap).  A rise after a shorter zero spell restarts
   the count; the thesis' ESCs arm the same way, on a low throttle held before the first pulse.
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field
 
 from protocol.errors import ConfigError
 from protocol.pwm import PWM_MIN_US, PwmCommand
+from protocol.wire_format import WireFormat
 
 #: ascii: how long all-000 must be held before a rise arms the drone
 ASCII_ARM_HOLD_US = 1_000_000
@@ -52,23 +54,24 @@ class LinkFailsafe:
     ----------
     timeout_us : int
         ``failsafe_timeout_s`` in µs (0.5 s by default in the vehicle).
-    fmt : str
-        ``"binary"`` (also for authenticated payloads) or ``"ascii"``: which arming rule applies.
+    fmt : WireFormat or str
+        The link's format (a binary link's authenticated payloads included): whether its PWM
+        has a command byte decides the arming rule.
     armed : bool
         Start armed (a scenario that starts in the air) or disarmed (on the ground).
     now_us : int
         Power-up time; the first deadline is ``now_us + timeout_us``.
     """
 
-    def __init__(self, timeout_us: int, *, fmt: str = "binary", armed: bool = False,
-                 now_us: int = 0):
+    def __init__(self, timeout_us: int, *, fmt: WireFormat | str = WireFormat.BINARY,
+                 armed: bool = False, now_us: int = 0):
         if timeout_us <= 0:
             raise ConfigError(f"failsafe timeout must be positive, got {timeout_us} µs",
                               source="failsafe", key="failsafe_timeout_s")
-        if fmt not in ("binary", "ascii"):
-            raise ConfigError(f"unknown arming rule {fmt!r}", source="failsafe", key="fmt")
+        self.fmt = WireFormat.parse(fmt, error=ConfigError, what="format", source="failsafe",
+                                    key="fmt")
+        self._arming = self._command_arming if self.fmt.carries_command else self._rise_arming
         self.timeout_us = int(timeout_us)
-        self.fmt = fmt
         self.armed = bool(armed)
         self.failsafe = False
         self.last_valid_us = int(now_us)
@@ -96,10 +99,7 @@ class LinkFailsafe:
             self._zero_since_us = None     # the deadline passed unseen: a gap in any zero spell
         self.last_valid_us = int(now_us)
         self._arm_allowed = arm_allowed
-        if self.fmt == "ascii":
-            self._ascii_arming(cmd, now_us)
-        elif cmd.command != "none":
-            self._command(cmd.command, now_us)
+        self._arming(cmd, now_us)
         return self.motors_enabled
 
     def expire(self, now_us: int) -> bool:
@@ -114,6 +114,10 @@ class LinkFailsafe:
         self.record.failsafe_at_us.append(int(now_us))
         return True
 
+    def _command_arming(self, cmd: PwmCommand, now_us: int) -> None:
+        if cmd.command != "none":
+            self._command(cmd.command, now_us)
+
     def _command(self, command: str, now_us: int) -> None:
         self.record.commands[command] += 1
         if command == "arm":
@@ -127,7 +131,7 @@ class LinkFailsafe:
             self.armed = False
             self.record.disarmed_at_us.append(int(now_us))
 
-    def _ascii_arming(self, cmd: PwmCommand, now_us: int) -> None:
+    def _rise_arming(self, cmd: PwmCommand, now_us: int) -> None:
         if self.motors_enabled:
             return
         if all(p <= PWM_MIN_US for p in cmd.pwm_us):

@@ -10,9 +10,10 @@ lost on the air); that L is the start of the next pair, and discarding it, as a 
 Figure 22 would, costs the next cycle too (its Q would then mismatch in stage 0).  Anything else
 (a 'Q' in stage 0, an unknown key) is dropped.
 
-In the binary format the pair must also carry the same seq (byte 1): a Q whose seq differs
-from the waiting L's belongs to another cycle and is a mismatch too, so the laptop is never sent
-a pair its decoder would reject.  The ascii format has no seq, so only the keys are checked.
+In a format with a seq (binary: byte 1) the pair must also carry the same seq: a Q whose seq
+differs from the waiting L's belongs to another cycle and is a mismatch too, so the laptop is
+never sent a pair its decoder would reject.  The ascii format has no seq, so only the keys are
+checked.
 The ground MCU forwards the packets byte for byte; it does not decode them.
 """
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from protocol.errors import ConfigError
 from protocol.state_packets import KEY_L, KEY_Q
+from protocol.wire_format import WireFormat
 
 WAIT_L, WAIT_Q = 0, 1
 
@@ -29,8 +31,9 @@ class StageMachine:
 
     Parameters
     ----------
-    fmt : str
-        ``"binary"`` (keys and seq checked) or ``"ascii"`` (keys only).
+    fmt : WireFormat or str
+        The link's format: keys and seq checked when it carries a seq (binary), keys only
+        otherwise (ascii).
 
     Attributes
     ----------
@@ -45,11 +48,9 @@ class StageMachine:
         unknown key).
     """
 
-    def __init__(self, fmt: str = "binary"):
-        if fmt not in ("binary", "ascii"):
-            raise ConfigError(f"format must be 'binary' or 'ascii', not {fmt!r}",
-                              source="ground MCU", key="fmt")
-        self._check_seq = fmt == "binary"
+    def __init__(self, fmt: WireFormat | str = WireFormat.BINARY):
+        self._check_seq = WireFormat.parse(fmt, error=ConfigError, what="format",
+                                           source="ground MCU", key="fmt").carries_seq
         self.stage = WAIT_L
         self._l: bytes | None = None
         self.resyncs = 0

@@ -17,9 +17,11 @@ from firmware_sim.radio.air import Air
 from firmware_sim.radio.chip import Nrf24Chip
 from firmware_sim.radio.timing import RadioConfig, write_time_us
 from firmware_sim.scheduler import Scheduler
+from protocol.wire_format import WireFormat
 
 DRONE_TO_GROUND = b"QGND1"
-L_LEN, Q_LEN, PWM_LEN = 17, 22, 11
+L_LEN, Q_LEN = WireFormat.BINARY.state_packet_lengths
+PWM_LEN = WireFormat.BINARY.pwm_format.payload_length
 
 
 def lq_cycle_time_us(config: RadioConfig, *, l_len: int = L_LEN, q_len: int = Q_LEN,
