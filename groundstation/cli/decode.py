@@ -16,6 +16,7 @@ import re
 from protocol import nrf24, pwm, serial_messages, state_packets
 from protocol.errors import ChecksumError, ConfigError, DecodeError, TruncatedError
 from protocol.serial_frame import FRAME_PWM, FRAME_STATE, decode_frame
+from protocol.wire_format import PwmFormat, WireFormat
 
 KINDS = ("state", "pwm", "frame", "esb")
 _SEPARATORS = re.compile(r"[\s:]+")
@@ -29,7 +30,7 @@ def register(subparsers) -> None:
     parser.add_argument("kind", choices=KINDS, help="what the bytes are")
     parser.add_argument("hex", nargs="+", metavar="HEX",
                         help="the bytes in hexadecimal (spaces and colons are ignored)")
-    parser.add_argument("--format", choices=("binary", "ascii", "auth"), default=None,
+    parser.add_argument("--format", choices=[fmt.value for fmt in PwmFormat], default=None,
                         help="state/PWM format (default: binary; for frames, from the length); "
                              "'auth' is the authenticated PWM format")
     parser.add_argument("--key-file", default=None,
@@ -67,9 +68,9 @@ def run(args) -> int:
     data = parse_hex(args.hex)
     key = read_key_file(args.key_file) if args.key_file else None
     if args.kind == "state":
-        result = decode_state_bytes(data, args.format or "binary")
+        result = decode_state_bytes(data, args.format or WireFormat.BINARY)
     elif args.kind == "pwm":
-        result = decode_pwm_bytes(data, args.format or "binary", key)
+        result = decode_pwm_bytes(data, args.format or PwmFormat.BINARY, key)
     elif args.kind == "frame":
         result = decode_frame_bytes(data, args.format, key)
     else:
@@ -78,11 +79,10 @@ def run(args) -> int:
     return 0
 
 
-def decode_state_bytes(data: bytes, fmt: str) -> dict:
+def decode_state_bytes(data: bytes, fmt: WireFormat | str) -> dict:
     """An L+Q pair as a full sample, or a single L or Q packet as the fields it carries."""
-    if fmt not in state_packets.FORMATS:
-        raise DecodeError(f"state packets are 'binary' or 'ascii', not {fmt!r}")
-    len_l, len_q = state_packets.PACKET_LENGTHS[fmt]
+    fmt = WireFormat.parse(fmt, error=DecodeError)
+    len_l, len_q = fmt.state_packet_lengths
     if len(data) not in (len_l, len_q, len_l + len_q):
         raise TruncatedError(f"{fmt} state bytes are L ({len_l}), Q ({len_q}) or L+Q "
                              f"({len_l + len_q}) bytes, not {len(data)}")
@@ -95,13 +95,14 @@ def decode_state_bytes(data: bytes, fmt: str) -> dict:
     return {"format": fmt, "packet": "L", **state_packets.decode_l(data, fmt)}
 
 
-def _pwm_json(cmd: pwm.PwmCommand, fmt: str) -> dict:
+def _pwm_json(cmd: pwm.PwmCommand, fmt: PwmFormat) -> dict:
     return {"format": fmt, "seq": cmd.seq, "pwm_us": list(cmd.pwm_us), "command": cmd.command}
 
 
-def decode_pwm_bytes(data: bytes, fmt: str, key: bytes | None) -> dict:
+def decode_pwm_bytes(data: bytes, fmt: PwmFormat | str, key: bytes | None) -> dict:
     """A PWM ACK payload; an 'auth' payload's tag is checked when a key is given."""
-    if fmt != "auth":
+    fmt = PwmFormat.parse(fmt, error=DecodeError)
+    if not fmt.authenticated:
         return _pwm_json(pwm.decode_pwm(data, fmt), fmt)
     signed = pwm.unpack_pwm_auth(data)
     tag_ok = None
@@ -115,7 +116,7 @@ def decode_pwm_bytes(data: bytes, fmt: str, key: bytes | None) -> dict:
             "tag": signed.tag.hex(), "tag_ok": tag_ok}
 
 
-def decode_frame_bytes(data: bytes, fmt: str | None, key: bytes | None) -> dict:
+def decode_frame_bytes(data: bytes, fmt: PwmFormat | str | None, key: bytes | None) -> dict:
     """One serial frame (trailing 0x00 optional): its type and its decoded payload."""
     frame = decode_frame(data)
     if frame.type == FRAME_STATE:

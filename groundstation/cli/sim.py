@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from protocol.wire_format import WireFormat
+
 from .common import add_preset_option, nonneg_int, positive_float, probability, write_json
 
 
@@ -20,7 +22,8 @@ def register(subparsers) -> None:
                    help="discrete LQR (default), with integral action, or continuous design")
     p.add_argument("--link", choices=("ideal", "nrf24"), default="ideal",
                    help="ideal (bytes cross at once) or the full emulated nRF24 + serial link")
-    p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary")
+    p.add_argument("--format", dest="fmt", choices=[fmt.value for fmt in WireFormat],
+                   default=WireFormat.BINARY.value)
     p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M",
                    help="nRF24 air data rate")
     p.add_argument("--loss", default="none", metavar="MODEL",

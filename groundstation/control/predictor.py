@@ -15,10 +15,11 @@ import math
 import control
 import numpy as np
 
+from protocol.errors import ConfigError
 from protocol.nrf24 import DATA_RATES_BPS, airtime_us
 from protocol.preset import VehicleParams
-from protocol.state_packets import PACKET_LENGTHS
 from protocol.state_vector import N_STATES, YAW, X, Y
+from protocol.wire_format import WireFormat
 
 from .linearise import LinearModel
 
@@ -27,11 +28,10 @@ TURNAROUND_US = 130.0
 #: RF24's SPI upload of the payload, IRQ and STATUS handling around one write, µs (order of
 #: magnitude at 8 MHz SPI; the emulator's figure for a 17-byte payload is ~60 µs).
 RF24_OVERHEAD_US = 60.0
-PWM_LENGTHS = {"binary": 11, "ascii": 15}
 
 
-def ack_payload_delay_s(params: VehicleParams, fmt: str = "binary", data_rate: str = "1M",
-                        mcu_hz: float | None = None) -> float:
+def ack_payload_delay_s(params: VehicleParams, fmt: WireFormat | str = WireFormat.BINARY,
+                        data_rate: str = "1M", mcu_hz: float | None = None) -> float:
     """How long after the drone samples its state the answer takes effect, s.
 
     The answer to cycle n rides on the ACK of cycle n+1's packet L: one MCU period plus one
@@ -39,10 +39,11 @@ def ack_payload_delay_s(params: VehicleParams, fmt: str = "binary", data_rate: s
     with its payload on air).  This is what the laptop knows of the link, from the
     configuration both ends share; it is the delay latency compensation predicts over.
     """
+    fmt = WireFormat.parse(fmt, error=ConfigError, what="link format")
     rate = DATA_RATES_BPS[data_rate]
     write_us = (2 * TURNAROUND_US + RF24_OVERHEAD_US
-                + airtime_us(PACKET_LENGTHS[fmt][0], data_rate_bps=rate)
-                + airtime_us(PWM_LENGTHS[fmt], data_rate_bps=rate))
+                + airtime_us(fmt.state_packet_lengths[0], data_rate_bps=rate)
+                + airtime_us(fmt.pwm_format.payload_length, data_rate_bps=rate))
     return 1.0 / (mcu_hz or params.rates.mcu_hz) + write_us / 1e6
 
 

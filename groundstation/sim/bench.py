@@ -15,6 +15,7 @@ from firmware_sim.plant import Plant
 from firmware_sim.plant.reference_numpy import NumpyPlant
 from firmware_sim.scheduler import s_to_us
 from protocol.preset import load_preset
+from protocol.wire_format import WireFormat
 
 from ..control.controller import LqrController
 from ..control.lqr import design_lqr
@@ -125,7 +126,8 @@ def codec_figures(n: int = 20_000) -> Iterator[Row]:
     yield "state_binary_encode_checked_baseline", enc_checked, "pairs/s"
     yield "state_binary_encode_speedup", enc / enc_checked, "ratio"
     yield "state_binary_decode", _rate(lambda: sp.decode_state(l_pkt, q_pkt), n), "pairs/s"
-    yield "state_ascii_encode", _rate(lambda: sp.encode_state(sample, "ascii"), n), "pairs/s"
+    yield "state_ascii_encode", _rate(lambda: sp.encode_state(sample, WireFormat.ASCII), n), \
+        "pairs/s"
     yield "pwm_binary_encode", _rate(lambda: encode_pwm(cmd), n), "payloads/s"
     yield "pwm_binary_decode", _rate(lambda: decode_pwm(payload), n), "payloads/s"
 
@@ -142,36 +144,41 @@ def link_figures() -> Iterator[Row]:
     from firmware_sim.radio import RadioConfig, lq_cycle_time_us, max_loop_rate_hz
     from protocol.nrf24 import DATA_RATES_BPS, airtime_us
 
+    binary, ascii_ = WireFormat.BINARY, WireFormat.ASCII
     for name, bps in DATA_RATES_BPS.items():
         cfg = RadioConfig(data_rate_bps=bps)
         measured = max_loop_rate_hz(bps)
         formula = 1e6 / lq_cycle_time_us(cfg)
-        # the bare physics: four 130 µs turnarounds and the four frames on air
-        air = sum(airtime_us(n, data_rate_bps=bps) for n in (17, 11, 22, 0))
+        # the bare physics: four 130 µs turnarounds and the four frames on air (L, its ACK
+        # with the PWM, Q, its empty ACK)
+        len_l, len_q = binary.state_packet_lengths
+        air = sum(airtime_us(n, data_rate_bps=bps)
+                  for n in (len_l, binary.pwm_format.payload_length, len_q, 0))
         yield f"radio_loop_rate_{name}", measured, "Hz"
         yield f"radio_loop_rate_{name}_formula", formula, "Hz"
-        # the thesis's ascii packets (L 25, Q 28, PWM 15 bytes): the issue's quoted limits
+        # the thesis's ascii packets (L 25, Q 28, PWM 15 bytes), beside the binary ones
+        len_l, len_q = ascii_.state_packet_lengths
         yield f"radio_loop_rate_{name}_ascii_formula", 1e6 / lq_cycle_time_us(
-            cfg, l_len=25, q_len=28, ack_len=15), "Hz"
+            cfg, l_len=len_l, q_len=len_q, ack_len=ascii_.pwm_format.payload_length), "Hz"
         yield f"radio_only_limit_{name}", 1e6 / (4 * 130 + air), "Hz"
-    for fmt in ("binary", "ascii"):
+    for fmt in WireFormat:
         yield f"serial_loop_rate_115200_{fmt}", _serial_delivered_hz(fmt), "Hz"
         yield f"serial_limit_115200_{fmt}", _serial_bound_hz(fmt), "Hz"
 
 
-def _serial_bound_hz(fmt: str, baud: int = 115_200) -> float:
+def _serial_bound_hz(fmt: WireFormat, baud: int = 115_200) -> float:
     """The line's byte rate less the 1 Hz 'T' and 'H' frames, over one 'S' frame per cycle."""
     from protocol.serial_frame import SerialFramer
     from protocol.serial_messages import Heartbeat, LinkTelemetry
 
     f = SerialFramer()
-    s_len = len(f.encode(0x53, bytes(39 if fmt == "binary" else 53)))
+    s_len = len(f.encode(0x53, bytes(fmt.state_payload_length)))
     per_s = len(f.encode(0x54, LinkTelemetry(0).encode())) + len(
         f.encode(0x48, Heartbeat("ground_mcu").encode()))
     return (baud / 10 - per_s) / s_len
 
 
-def _serial_delivered_hz(fmt: str, sim_s: float = 3.0) -> float:
+def _serial_delivered_hz(fmt: WireFormat, sim_s: float = 3.0) -> float:
     """Run the drone loop faster than the serial line can carry and count what arrives."""
     from firmware_sim.scheduler import Scheduler
     from firmware_sim.vehicle import ArduinoVehicle
