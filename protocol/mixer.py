@@ -16,6 +16,8 @@ thrust (1000 µs = 0 N ... 2000 µs = fz_max), channels 1-3 are torques (1500 µ
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 
 import numpy as np
 
@@ -106,23 +108,20 @@ def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float)
 class Actuation:
     """Wrench -> ESC pulses (ground station) and pulses -> actuator command (vehicle).
 
-    The actuator command is what the plant takes: commanded rotor speeds (rad/s) for a rotor
-    preset, the wrench itself for a wrench preset.
+    The actuator command is what the plant takes; each kind of preset has its own class
+    (:class:`RotorActuation`, :class:`WrenchActuation`), built by :func:`actuation_for`.
+
+    Attributes
+    ----------
+    params : VehicleParams
+    pwm_min_us, pwm_max_us : int
+        The ESC pulse range, µs.
     """
 
-    def __init__(self, params: VehicleParams):
+    def __init__(self, params: VehicleParams, pwm_min_us: int, pwm_max_us: int):
         self.params = params
-        if params.actuation == "rotors":
-            self.mixer = Mixer(params)
-            m = params.motors
-            self.pwm_min_us, self.pwm_max_us = m.pwm_min_us, m.pwm_max_us
-            self._top_rad_s = m.omega_max_rad_s * m.gain
-        else:
-            self.mixer = None
-            self.pwm_min_us, self.pwm_max_us = 1000, 2000
-            lim = params.wrench
-            self._wrench_max = np.array([lim.fz_max_n] + [lim.tau_max_nm] * 3)
-        self._span_us = self.pwm_max_us - self.pwm_min_us
+        self.pwm_min_us, self.pwm_max_us = pwm_min_us, pwm_max_us
+        self._span_us = pwm_max_us - pwm_min_us
 
     @property
     def hover_wrench(self) -> np.ndarray:
@@ -140,14 +139,99 @@ class Actuation:
         The produced wrench is the saturated allocation's (the ESC's 1 µs rounding, < 0.2 % of
         a rotor's thrust, is left out): what a controller that models its actuators needs.
         """
-        if self.mixer is not None:
-            omega_sq, saturated = self.mixer.allocate(wrench)
-            top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
-            # scalar code: the control loop calls this every cycle
-            pwm = tuple(round(lo + min(max(math.sqrt(v) / top, 0.0), 1.0) * span)
-                        for v in omega_sq.tolist())
-            produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
-            return pwm, produced, saturated
+        raise NotImplementedError
+
+    def command_from_pwm(self, pwm_us) -> np.ndarray:
+        """What the ESCs make of the pulses: the actuator command."""
+        return np.array(self.command_list_from_pwm(pwm_us))
+
+    def command_list_from_pwm(self, pwm_us) -> list[float]:
+        """:meth:`command_from_pwm` as a list (the plant applies it every cycle)."""
+        raise NotImplementedError
+
+    def pwm_from_command(self, command) -> tuple[int, ...]:
+        """The ESC pulses (int µs) that command ``command``: the inverse of
+        :meth:`command_from_pwm`, clamped to the ESC range."""
+        raise NotImplementedError
+
+    def command_from_wrench(self, wrench) -> np.ndarray:
+        """The actuator command that produces ``wrench`` once the motors settle."""
+        raise NotImplementedError
+
+    def wrench_from_command(self, command) -> np.ndarray:
+        """Steady-state wrench of an actuator command (after the motors have settled)."""
+        raise NotImplementedError
+
+    def motors_off_pwm(self) -> np.ndarray:
+        """The pulses that mean "no thrust" (failsafe, disarmed)."""
+        raise NotImplementedError
+
+
+class RotorActuation(Actuation):
+    """A rotor preset: the actuator command is the commanded rotor speeds, rad/s, linear in
+    the ESC pulse; a wrench is allocated to the rotors by :class:`Mixer`.
+
+    Attributes
+    ----------
+    mixer : Mixer
+    """
+
+    def __init__(self, params: VehicleParams):
+        m = params.motors
+        super().__init__(params, m.pwm_min_us, m.pwm_max_us)
+        self.mixer = Mixer(params)
+        self._top_rad_s = m.omega_max_rad_s * m.gain
+
+    def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
+        omega_sq, saturated = self.mixer.allocate(wrench)
+        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+        # scalar code: the control loop calls this every cycle
+        pwm = tuple(round(lo + min(max(math.sqrt(v) / top, 0.0), 1.0) * span)
+                    for v in omega_sq.tolist())
+        produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
+        return pwm, produced, saturated
+
+    def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
+        """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""
+        return np.array(self.pwm_from_command(omega_rad_s))
+
+    def pwm_from_command(self, command) -> tuple[int, ...]:
+        # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
+        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+        return tuple(round(lo + min(max(om / top, 0.0), 1.0) * span) for om in command)
+
+    def command_list_from_pwm(self, pwm_us) -> list[float]:
+        lo, hi, span, top = self.pwm_min_us, self.pwm_max_us, self._span_us, self._top_rad_s
+        return [(min(max(float(p), lo), hi) - lo) / span * top for p in pwm_us]
+
+    def command_from_wrench(self, wrench) -> np.ndarray:
+        """Rotor speeds (rad/s) of the allocation: no rotor below zero or above its top."""
+        omega_sq, _ = self.mixer.allocate(np.asarray(wrench, dtype=float))
+        return np.sqrt(omega_sq)
+
+    def wrench_from_command(self, command) -> np.ndarray:
+        omega = np.asarray(command, dtype=float)
+        return self.mixer.wrench(omega * omega)
+
+    def motors_off_pwm(self) -> np.ndarray:
+        return np.full(4, self.pwm_min_us)
+
+
+class WrenchActuation(Actuation):
+    """A wrench-input preset: the actuator command is the wrench itself; channel 0 is thrust
+    (1000 µs = 0 N ... 2000 µs = fz_max), channels 1-3 are torques (1500 µs = 0,
+    1000/2000 µs = -/+ tau_max)."""
+
+    #: No rotors to allocate to.  Kept for callers that still ask which kind they have;
+    #: :meth:`pwm_from_command` and :meth:`command_from_wrench` answer for both kinds.
+    mixer = None
+
+    def __init__(self, params: VehicleParams):
+        super().__init__(params, 1000, 2000)
+        lim = params.wrench
+        self._wrench_max = np.array([lim.fz_max_n] + [lim.tau_max_nm] * 3)
+
+    def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
         w = np.asarray(wrench, dtype=float)
         lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
         clipped = np.clip(w, lo, self._wrench_max)
@@ -157,37 +241,35 @@ class Actuation:
         pwm = tuple(np.rint(self.pwm_min_us + frac * self._span_us).astype(int).tolist())
         return pwm, clipped, bool(np.any(clipped != w))
 
-    def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
-        """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""
-        # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
-        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
-        out = [round(lo + min(max(om / top, 0.0), 1.0) * span) for om in omega_rad_s]
-        return np.array(out)
-
-    def command_from_pwm(self, pwm_us) -> np.ndarray:
-        """What the ESCs make of the pulses: commanded rotor speed (rad/s) or wrench."""
-        return np.array(self.command_list_from_pwm(pwm_us))
+    def pwm_from_command(self, command) -> tuple[int, ...]:
+        pwm, _, _ = self.realise(command)
+        return pwm
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
-        """:meth:`command_from_pwm` as a list (the plant applies it every cycle)."""
         lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
         frac = [(min(max(float(p), lo), hi) - lo) / span for p in pwm_us]
-        if self.mixer is not None:
-            top = self._top_rad_s
-            return [f * top for f in frac]
         wmax = self._wrench_max.tolist()
         return [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
                                       for f, w in zip(frac[1:], wmax[1:], strict=True)]
 
+    def command_from_wrench(self, wrench) -> np.ndarray:
+        """The wrench itself: the plant applies the command it is given."""
+        return np.asarray(wrench, dtype=float).copy()
+
     def wrench_from_command(self, command) -> np.ndarray:
-        """Steady-state wrench of an actuator command (after the motors have settled)."""
-        if self.mixer is not None:
-            omega = np.asarray(command, dtype=float)
-            return self.mixer.wrench(omega * omega)
         return np.asarray(command, dtype=float).copy()
 
     def motors_off_pwm(self) -> np.ndarray:
-        """The pulses that mean "no thrust" (failsafe, disarmed)."""
-        if self.mixer is not None:
-            return np.full(4, self.pwm_min_us)
         return np.array([self.pwm_min_us] + [(self.pwm_min_us + self.pwm_max_us) // 2] * 3)
+
+
+#: The actuation of each kind of preset (:attr:`VehicleParams.actuation`).
+ACTUATIONS: Mapping[str, type[Actuation]] = MappingProxyType({
+    "rotors": RotorActuation,
+    "wrench": WrenchActuation,
+})
+
+
+def actuation_for(params: VehicleParams) -> Actuation:
+    """The actuation of the preset's kind (rotor speeds or wrench inputs)."""
+    return ACTUATIONS[params.actuation](params)

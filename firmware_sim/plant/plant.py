@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from protocol.frames import rot_body_to_ned
-from protocol.mixer import Actuation, allocation_matrix
+from protocol.mixer import actuation_for, allocation_matrix
 from protocol.preset import VehicleParams
 
 from . import dynamics as dyn
@@ -41,7 +41,7 @@ class Plant:
     def __init__(self, params: VehicleParams, *, state12=None, on_ground: bool | None = None,
                  hovering: bool = False, t0_us: int = 0, step_us: int | None = None):
         self.params = params
-        self.actuation = Actuation(params)
+        self.actuation = actuation_for(params)
         self.step_us = int(step_us or params.rates.plant_step_us)
         self._dt_s = self.step_us / 1e6
         self.t_us = int(t0_us)
@@ -86,10 +86,7 @@ class Plant:
     def hover_command(self) -> np.ndarray:
         """Actuator command that holds the current mass in level hover."""
         weight = self.prm[dyn.P_MASS] * self.prm[dyn.P_G]
-        if self.actuation.mixer is None:
-            return np.array([weight, 0.0, 0.0, 0.0])
-        omega_sq, _ = self.actuation.mixer.allocate(np.array([weight, 0.0, 0.0, 0.0]))
-        return np.sqrt(omega_sq)
+        return self.actuation.command_from_wrench(np.array([weight, 0.0, 0.0, 0.0]))
 
     def set_command(self, command) -> None:
         """Set the actuator command: rotor speeds (rad/s) or, for a wrench preset, the wrench."""

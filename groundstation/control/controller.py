@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from protocol.frames import wrap_pi
-from protocol.mixer import Actuation
+from protocol.mixer import actuation_for
 from protocol.preset import VehicleParams
 from protocol.state_vector import YAW, X, Y, Z
 
@@ -40,7 +40,7 @@ class LqrController:
                  integrator_limit_m_s: float = 2.0, position_error_limit_m: float = 0.6):
         self.design = design
         self.params = params
-        self.actuation = Actuation(params)
+        self.actuation = actuation_for(params)
         # one matrix-vector product a cycle: the gain on [state errors, applied-wrench errors]
         # (just the state errors for a design without actuator states)
         self._k = design.K_state if design.K_act is None else np.hstack([design.K_state,

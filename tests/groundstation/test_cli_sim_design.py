@@ -63,3 +63,12 @@ def test_design_json_is_stable_poles_inside_unit_circle(capsys):
     # kth: 12 states, the 4 applied-wrench (motor lag) states, 3 integrators
     assert len(d["K"]) == 4 and len(d["K"][0]) == 19 == len(d["states"])
     assert max((re**2 + im**2) ** 0.5 for re, im in d["poles"]) < 1.0
+
+
+def test_a_wrench_input_preset_hovers_over_the_emulated_link(capsys):
+    # the ESC channels carry the wrench (1000 µs = no thrust, 1500 µs = no torque)
+    assert main(["sim", "hover", "--preset", "ae353", "--link", "nrf24", "--duration", "3",
+                 "--json", "-"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["final_pos_err_m"] < 0.01
+    assert 1000 <= result["pwm_us_min"] < result["pwm_us_max"] <= 2000

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from protocol.mixer import Actuation, Mixer, allocation_matrix
+from protocol.mixer import Mixer, actuation_for, allocation_matrix
 from protocol.preset import SHIPPED, load_preset
 
 ROTOR_PRESETS = [n for n in SHIPPED if load_preset(n).actuation == "rotors"]
@@ -80,19 +80,40 @@ def test_thrust_beyond_the_maximum_keeps_the_attitude_torques():
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_esc_pulse_round_trip_and_clamp(name):
-    act = Actuation(load_preset(name))
+    act = actuation_for(load_preset(name))
     for pwm in ([1000] * 4, [1234, 1500, 1777, 2000]):
         cmd = act.command_from_pwm(pwm)
-        if act.mixer is not None:
-            np.testing.assert_array_equal(act.pwm_from_omega(cmd), pwm)
+        assert act.pwm_from_command(cmd) == tuple(pwm)
+    assert act.pwm_from_command(act.command_from_pwm(act.motors_off_pwm())) == tuple(
+        act.motors_off_pwm().tolist())
     # out-of-range pulses are clamped by the ESC, not extrapolated
     np.testing.assert_allclose(act.command_from_pwm([500, 2500, 1000, 2000])[:2],
                                act.command_from_pwm([1000, 2000, 1000, 2000])[:2])
 
 
+@pytest.mark.parametrize("name", SHIPPED)
+def test_a_wrenchs_command_produces_it_and_its_pulses_are_the_ones_that_realise_it(name):
+    act = actuation_for(load_preset(name))
+    wrench = act.hover_wrench * [1.1, 1.0, 1.0, 1.0] + [0.0, 1e-3, -1e-3, 5e-4]
+    cmd = act.command_from_wrench(wrench)
+    np.testing.assert_allclose(act.wrench_from_command(cmd), wrench, rtol=1e-9, atol=1e-12)
+    pwm, saturated = act.pwm_from_wrench(wrench)
+    assert not saturated
+    assert act.pwm_from_command(cmd) == tuple(pwm.tolist())
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_pulses_of_an_out_of_range_command_are_clamped_to_the_esc_range(name):
+    act = actuation_for(load_preset(name))
+    top = act.command_from_pwm([act.pwm_max_us] * 4)
+    assert act.pwm_from_command(2.0 * top) == (act.pwm_max_us,) * 4
+    assert act.pwm_from_command(act.command_from_pwm([act.pwm_min_us] * 4) - 2.0 * abs(top)) \
+        == (act.pwm_min_us,) * 4
+
+
 def test_wrench_preset_channels_carry_the_wrench():
     p = load_preset("ae353")
-    act = Actuation(p)
+    act = actuation_for(p)
     pwm, saturated = act.pwm_from_wrench([p.wrench.fz_max_n / 2, 0.03, -0.015, 0.0])
     assert not saturated
     assert list(pwm) == [1500, 2000, 1250, 1500]

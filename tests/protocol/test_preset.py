@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from protocol.errors import PresetError
-from protocol.mixer import Actuation
+from protocol.mixer import actuation_for
 from protocol.preset import SHIPPED, load_preset, parse_preset
 
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_preset_hovers_at_m_g_within_limits(name):
     params = load_preset(name)
-    act = Actuation(params)
+    act = actuation_for(params)
     pwm, saturated = act.pwm_from_wrench(act.hover_wrench)
     assert not saturated
     # the ESC quantises to 1 µs; the thrust it realises is m g to 0.5 %

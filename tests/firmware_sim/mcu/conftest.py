@@ -14,7 +14,7 @@ AIRBORNE_STATE = [0.0] * 11 + [-5.0]
 
 def hover_pwm(vehicle) -> tuple[int, ...]:
     plant = vehicle.plant
-    return tuple(int(p) for p in plant.actuation.pwm_from_omega(plant.hover_command()))
+    return plant.actuation.pwm_from_command(plant.hover_command())
 
 
 def build(**kwargs) -> tuple[Scheduler, ArduinoVehicle]:

@@ -12,19 +12,14 @@ from groundstation.control.linearise import (
     output_matrix,
 )
 from groundstation.control.lqr import design_lqr
-from protocol.mixer import Actuation
+from protocol.mixer import actuation_for
 from protocol.preset import SHIPPED, load_preset
 
 
 def plant_rhs(params, x12, wrench):
     """The plant's rigid-body derivative with its actuators set to realise ``wrench``."""
     plant = Plant(params, state12=x12, on_ground=False)
-    act = Actuation(params)
-    if act.mixer is None:
-        plant.x[12:] = wrench
-    else:
-        omega_sq = act.mixer.inverse @ np.asarray(wrench, float)
-        plant.x[12:] = np.sqrt(omega_sq)
+    plant.x[12:] = actuation_for(params).command_from_wrench(wrench)
     plant.set_command(plant.x[12:])  # motors at their command: no lag terms
     return plant.derivative()[:12]
 
@@ -132,9 +127,7 @@ def test_actuated_model_step_response_matches_the_plant():
     x0 = np.zeros(12)
     x0[11] = -10.0
     plant = Plant(params, state12=x0, hovering=True)
-    act = Actuation(params)
-    omega_sq, _ = act.mixer.allocate(np.array([params.weight_n + dfz, 0, 0, 0]))
-    plant.set_command(np.sqrt(omega_sq))
+    plant.set_command(actuation_for(params).command_from_wrench([params.weight_n + dfz, 0, 0, 0]))
     plant.advance_to(200_000)
     assert plant.x[8] == pytest.approx(w_lin, rel=0.03)
 

@@ -8,7 +8,7 @@ import pytest
 from firmware_sim.plant import Plant
 from groundstation.control.linearise import hover_model
 from groundstation.control.predictor import StatePredictor
-from protocol.mixer import Actuation
+from protocol.mixer import actuation_for
 from protocol.preset import load_preset
 
 
@@ -21,10 +21,8 @@ def test_prediction_over_the_ack_payload_delay(yaw_deg):
     x0[6:9] = (1.0, -0.5, 0.2)
     x0[9:12] = (3.0, -1.0, -5.0)
     wrench = np.array([params.mass_kg * params.gravity_m_s2 * 1.05, 0.002, -0.001, 0.0005])
-    act = Actuation(params)
     plant = Plant(params, state12=x0, on_ground=False)
-    omega_sq, _ = act.mixer.allocate(wrench)
-    plant.set_command(np.sqrt(omega_sq))
+    plant.set_command(actuation_for(params).command_from_wrench(wrench))
     delay_s = 0.0106
     plant.advance_to(10_600)
     truth = plant.state12
