@@ -17,6 +17,7 @@ from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 from protocol.state_vector import N_STATES, X, Y, Z
 
+from .discretise import zoh
 from .linearise import LinearModel, actuated_model, controllability_rank, hover_model, output_matrix
 
 #: Outputs the reference input tracks (Nx/Nu): position and heading.
@@ -115,7 +116,7 @@ def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=No
     dt_s = 1.0 / (rate_hz or params.rates.control_hz) if discrete else None
     a, b = model.A, model.B
     if discrete:
-        a, b = _zoh(a, b, dt_s)
+        a, b = zoh(a, b, dt_s)
     if integral:
         a, b, q = _augment(a, b, q, q_int, dt_s)
     if discrete:
@@ -123,17 +124,10 @@ def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=No
     else:
         k, _s, poles = control.lqr(a, b, q, r)
     base = hover_model(params)
-    a12, b12 = _zoh(base.A, base.B, dt_s) if discrete else (base.A, base.B)
+    a12, b12 = zoh(base.A, base.B, dt_s) if discrete else (base.A, base.B)
     nx, nu = reference_input(a12, b12, discrete)
     return LqrDesign(K=np.asarray(k), Q=q, R=r, poles=np.asarray(poles), discrete=discrete,
                      dt_s=dt_s, integral=integral, model=model, Nx=nx, Nu=nu)
-
-
-def _zoh(a, b, dt_s):
-    n = a.shape[0]
-    sysd = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, b.shape[1]))), dt_s,
-                       method="zoh")
-    return np.asarray(sysd.A), np.asarray(sysd.B)
 
 
 def _augment(a, b, q, q_int, dt_s):

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
 from protocol.errors import ConfigError
@@ -21,6 +20,7 @@ from protocol.preset import VehicleParams
 from protocol.state_vector import N_STATES, YAW, X, Y
 from protocol.wire_format import WireFormat
 
+from .discretise import zoh
 from .linearise import LinearModel
 
 #: nRF24L01+ standby-to-TX settling and TX/RX turnaround (datasheet), µs.
@@ -66,9 +66,7 @@ class StatePredictor:
         if self.delay_s <= 0.0:
             self._a, self._b = np.eye(n), np.zeros((n, 4))
         else:
-            sysd = control.c2d(control.ss(model.A, model.B, np.eye(n), np.zeros((n, 4))),
-                               self.delay_s, method="zoh")
-            self._a, self._b = np.asarray(sysd.A), np.asarray(sysd.B)
+            self._a, self._b = zoh(model.A, model.B, self.delay_s)
 
     def predict(self, x: np.ndarray, command_in_effect: np.ndarray,
                 applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,8 @@ import numpy as np
 from protocol.mixer import allocation_matrix
 from protocol.state_vector import PITCH, ROLL, STATE_NAMES, YAW
 
-from .observer import FixedGainObserver, design_steady_state_kf, discretise
+from ..control.discretise import zoh
+from .observer import FixedGainObserver, design_steady_state_kf
 
 #: Case-study constants: omega^2 = cm v^2, and its noise covariances.
 LEUVEN_CM = 1e4
@@ -45,7 +46,7 @@ def design_leuven_observer(model, params, dt_s: float = 0.05, *, r_v=LEUVEN_R_V,
     """Observer for the Leuven case: ``update(y6, wrench, now_us)`` with
     ``y6 = [x, y, z, roll, pitch, yaw]`` (NED m, rad)."""
     c = output_matrix()
-    _, bd = discretise(model, dt_s)
+    _, bd = zoh(model.A, model.B, dt_s)
     g = bd @ wrench_per_v2(params)
     design = design_steady_state_kf(model, dt_s, c, np.asarray(r_v), g, np.asarray(r_w))
     angle_rows = [MEASURED.index(STATE_NAMES[i]) for i in (ROLL, PITCH, YAW)]

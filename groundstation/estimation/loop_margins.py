@@ -34,6 +34,7 @@ from scipy import signal
 
 from protocol.state_vector import N_STATES, P, R
 
+from ..control.discretise import zoh
 from ..control.lqr import LqrDesign
 
 _RATES = tuple(range(P, R + 1))
@@ -104,11 +105,6 @@ class LoopMargins:
     spectral_radius: float
 
 
-def _zoh(a, b, dt_s):
-    sysd = control.c2d(control.ss(a, b, np.eye(a.shape[0]), 0), dt_s, method="zoh")
-    return np.asarray(sysd.A), np.asarray(sysd.B)
-
-
 def _hover_part(design: LqrDesign) -> tuple[np.ndarray, np.ndarray]:
     """The 12-state rigid body (A, B from applied wrench) inside the design's model."""
     model = design.model
@@ -126,7 +122,7 @@ def _discrete_plant(design: LqrDesign, dt_s: float, tau_s: float):
         a_aug[:n, :n], a_aug[:n, n:], a_aug[n:, n:] = a, b, -np.eye(m) / tau_s
         b_aug = np.vstack([np.zeros((n, m)), np.eye(m) / tau_s])
         a, b = a_aug, b_aug
-    return _zoh(a, b, dt_s)
+    return zoh(a, b, dt_s)
 
 
 def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None = None, *,
@@ -168,7 +164,7 @@ def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None =
     acted = np.vstack([seen, w_rows])
     if cfg.predictor_delay_s:
         a_m, b_m = design.model.A, design.model.B
-        a_p, b_p = _zoh(a_m, b_m, cfg.predictor_delay_s)
+        a_p, b_p = zoh(a_m, b_m, cfg.predictor_delay_s)
         acted = a_p @ acted + b_p @ d_rows          # driven by the command in flight
     k_all = np.hstack([k_x, k_w]) if nw else k_x
     ctrl = -k_all @ acted                            # controller output, rows over X

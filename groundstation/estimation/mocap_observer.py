@@ -19,7 +19,8 @@ import numpy as np
 from protocol.frames import rot_body_to_ned
 from protocol.state_vector import ATTITUDE, N_STATES, POS_NED
 
-from .observer import FixedGainObserver, design_steady_state_kf, discretise
+from ..control.discretise import zoh
+from .observer import FixedGainObserver, design_steady_state_kf
 
 #: AE353 markers in FRD: course (x, y, z) z-up mapped by (x, -y, -z), m.
 AE353_MARKERS_FRD_M = ((0.25, 0.0, -0.046875), (0.0, -0.25, -0.046875),
@@ -63,7 +64,7 @@ def design_mocap_observer(model, dt_s: float, *, markers_frd_m=AE353_MARKERS_FRD
     """
     c = marker_jacobian(model.x_eq, markers_frd_m)
     rn = np.eye(c.shape[0]) * sigma_m ** 2
-    _, bd = discretise(model, dt_s)
+    _, bd = zoh(model.A, model.B, dt_s)
     design = design_steady_state_kf(model, dt_s, c, rn, bd, np.diag(np.square(input_sigma)))
     return FixedGainObserver(design, model.x_eq, model.u_eq,
                              lambda x: marker_measurement(x, markers_frd_m), x0=x0)

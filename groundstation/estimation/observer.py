@@ -18,9 +18,10 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.signal import cont2discrete
 
 from protocol.frames import wrap_pi
+
+from ..control.discretise import zoh
 
 
 @dataclass(frozen=True)
@@ -51,14 +52,6 @@ class SteadyStateKf:
     dt_s: float
 
 
-def discretise(model, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH ``(Ad, Bd)`` of a continuous :class:`LinearModel`-like object (``A``, ``B``)."""
-    n = model.A.shape[0]
-    ad, bd, *_ = cont2discrete((model.A, model.B, np.eye(n), np.zeros_like(model.B)), dt_s,
-                               method="zoh")
-    return ad, bd
-
-
 def design_steady_state_kf(model, dt_s: float, c: np.ndarray, rn: np.ndarray,
                            g: np.ndarray, qn: np.ndarray) -> SteadyStateKf:
     """Steady-state Kalman gain for ``x+ = Ad x + Bd u + G w``, ``y = C x + v``.
@@ -78,7 +71,7 @@ def design_steady_state_kf(model, dt_s: float, c: np.ndarray, rn: np.ndarray,
     qn : ndarray (k, k)
         Process noise covariance.
     """
-    ad, bd = discretise(model, dt_s)
+    ad, bd = zoh(model.A, model.B, dt_s)
     lp, p, poles = control.dlqe(ad, g, c, qn, rn)
     gain = p @ c.T @ np.linalg.inv(c @ p @ c.T + rn)
     return SteadyStateKf(ad, bd, gain, np.asarray(lp), p, np.asarray(poles), dt_s)

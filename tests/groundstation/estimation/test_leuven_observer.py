@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from groundstation.control.discretise import zoh
 from groundstation.control.linearise import hover_model
 from groundstation.estimation.leuven_observer import (
     LEUVEN_R_V,
@@ -13,7 +14,6 @@ from groundstation.estimation.leuven_observer import (
     output_matrix,
     wrench_per_v2,
 )
-from groundstation.estimation.observer import discretise
 from protocol.preset import load_preset
 from protocol.state_vector import YAW, P, Q, R, W
 
@@ -30,7 +30,7 @@ def test_wrench_per_v2_reproduces_the_case_study_hover_and_b_matrix(leuven):
     # Hover at v^2 = m g / (4 k cm) = 40.875 V^2 on every rotor (case study §2).
     assert jac @ np.full(4, 40.875) == pytest.approx([0.5 * 9.81, 0, 0, 0], abs=1e-9)
     # Its B_d rows for the rates and vertical speed (Ts = 0.05 s): 0.075, 0.005, 0.003 per V^2.
-    _, bd = discretise(model, 0.05)
+    _, bd = zoh(model.A, model.B, 0.05)
     per_v2 = bd @ jac
     assert np.sort(np.abs(per_v2[P])) == pytest.approx([0, 0, 0.075, 0.075], abs=1e-12)
     assert np.sort(np.abs(per_v2[Q])) == pytest.approx([0, 0, 0.075, 0.075], abs=1e-12)

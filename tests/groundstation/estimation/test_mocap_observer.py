@@ -71,9 +71,9 @@ def test_steady_state_gain_equals_a_converged_filterpy_kalman_filter(model):
 
 def simulate(obs, model, x0, n, rng, *, rotate=True):
     """Linear hover plant, hover input, markers from the firmware's Mocap sensor."""
-    from groundstation.estimation.observer import discretise
+    from groundstation.control.discretise import zoh
 
-    ad, _ = discretise(model, 0.01)
+    ad, _ = zoh(model.A, model.B, 0.01)
     mocap = Mocap(MocapConfig(rotate_markers=rotate), rng)
     x, errs = np.asarray(x0, float), []
     for k in range(n):

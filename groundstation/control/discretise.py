@@ -1,0 +1,38 @@
+"""Continuous -> discrete state-space models for the ground station's designs.
+
+One method, zero-order hold (the input held constant over each step, as the laptop's commands
+are between cycles), shared by the LQR, the latency predictor, the observers and the loop-margin
+analysis.  (The vehicle discretises its own filters in :mod:`firmware_sim`; the import rules
+keep the two sides apart.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import cont2discrete
+
+
+def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` over steps of ``dt_s``.
+
+    Parameters
+    ----------
+    a : ndarray (n, n)
+        Continuous state matrix, 1/s.
+    b : ndarray (n, m)
+        Continuous input matrix (state units per input unit and second).
+    dt_s : float
+        Step, s (> 0).
+
+    Returns
+    -------
+    ad : ndarray (n, n)
+        ``expm(A dt)``.
+    bd : ndarray (n, m)
+        ``integral_0^dt expm(A s) ds B``.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    n, m = b.shape
+    ad, bd, *_ = cont2discrete((a, b, np.eye(n), np.zeros((n, m))), dt_s, method="zoh")
+    return ad, bd
