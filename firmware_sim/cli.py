@@ -10,7 +10,7 @@ Real time (the default): the first line on stdout is what the peer opens (the pt
 ``--duration``, SIGINT/SIGTERM/SIGHUP or the peer closing, then prints a one-line summary on
 stderr and exits 0.  ``--lockstep`` runs the vehicle alone, as fast as the CPU allows, for
 ``--duration`` and prints its statistics as JSON on stdout.  Bad arguments: one line on stderr,
-exit status 2.
+exit status 2 (the exit rule of :func:`protocol.cli.run_cli`, which quadgs follows too).
 """
 
 from __future__ import annotations
@@ -21,55 +21,31 @@ import signal
 import sys
 from pathlib import Path
 
-from protocol.errors import ConfigError, QuadstackError
+from protocol.cli import (
+    OneLineParser,
+    UsageError,
+    baud_rate,
+    nonneg_int,
+    port,
+    positive_float,
+    probability,
+    run_cli,
+)
+from protocol.errors import ConfigError
 from protocol.wire_format import WireFormat
 
-EXIT_USAGE = 2
 VEHICLES = ("arduino", "pixhawk")
 
 
-class UsageError(QuadstackError):
-    """A command line that cannot be acted on."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # noqa: D401 - argparse hook
-        raise UsageError(f"{self.prog}: {message}")
-
-
-def _number(kind: type, ok, must: str, what: str = "a number"):
-    """An argparse ``type=`` parsing ``kind`` and accepting values for which ``ok`` holds.
-
-    (quadgs has the same idea in its own CLI; the import rules keep the two programs apart.)
-    """
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
-        if not ok(value):
-            raise argparse.ArgumentTypeError(f"must be {must}, got {text!r}")
-        return value
-
-    return parse
-
-
-_positive_float = _number(float, lambda v: 0 < v < float("inf"), "a positive number")
-_probability = _number(float, lambda v: 0.0 <= v <= 1.0, "in [0, 1]")
-_baud = _number(int, lambda v: 300 <= v <= 4_000_000, "300..4000000", "an integer")
-_port = _number(int, lambda v: 0 <= v <= 65535, "0..65535", "a port number")
-
-
-def build_parser() -> _Parser:
-    p = _Parser(prog="quadsim", description="Run a simulated vehicle alone, its serial side "
+def build_parser() -> OneLineParser:
+    p = OneLineParser(prog="quadsim", description="Run a simulated vehicle alone, its serial side "
                 "exposed to a ground station in another process.")
     p.add_argument("--vehicle", choices=VEHICLES, default="arduino")
     p.add_argument("--preset", default="kth", help="vehicle preset name or TOML file")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="expose a pty (the default)")
     where.add_argument("--serial", metavar="URL", help="connect to a pyserial URL or port")
-    where.add_argument("--tcp", metavar="PORT", type=_port,
+    where.add_argument("--tcp", metavar="PORT", type=port,
                        help="listen on 127.0.0.1:PORT for one client (socket://); 0 = any")
     p.add_argument("--loss", default="none", metavar="MODEL",
                    help="air loss model: none | iid:p=P | ber:B | ge:p_good=..,p_bad=..,"
@@ -81,10 +57,10 @@ def build_parser() -> _Parser:
                         "BMP280 and GNSS (default), the KTH thesis's filter, or the true "
                         "state (no sensors)")
     p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--failsafe-timeout", type=_positive_float, default=0.5, metavar="S")
-    p.add_argument("--baud", type=_baud, default=115_200)
-    p.add_argument("--serial-error-rate", type=_probability, default=0.0, metavar="P",
+    p.add_argument("--seed", type=nonneg_int, default=0, metavar="N")
+    p.add_argument("--failsafe-timeout", type=positive_float, default=0.5, metavar="S")
+    p.add_argument("--baud", type=baud_rate, default=115_200)
+    p.add_argument("--serial-error-rate", type=probability, default=0.0, metavar="P",
                    help="probability that a serial byte is garbled")
     p.add_argument("--pwm-key", type=Path, metavar="FILE",
                    help="32-byte PWM authentication key: 64 hex characters")
@@ -93,7 +69,7 @@ def build_parser() -> _Parser:
                       "(the default)")
     mode.add_argument("--lockstep", action="store_true", help="alone, unpaced, for --duration; "
                       "statistics as JSON on stdout")
-    p.add_argument("--duration", type=_positive_float, metavar="S")
+    p.add_argument("--duration", type=positive_float, metavar="S")
     return p
 
 
@@ -202,29 +178,23 @@ def _interrupt(signum, _frame):
     raise KeyboardInterrupt
 
 
+def _stopped_before_start() -> int:
+    # a signal before the run loop took over: not a failure, but say why nothing ran
+    print("quadsim: stopped before the run started", file=sys.stderr)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     # until the run loop installs its own handlers, SIGTERM/SIGHUP end startup quietly
     for signum in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(signum, _interrupt)
-    try:
+
+    def command() -> int:
         args = build_parser().parse_args(argv)
         _check(args)
         return _run(args)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except QuadstackError as exc:
-        print(f"quadsim: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:
-        return 0
-    except OSError as exc:                 # a pty, port or socket the OS refused
-        print(f"quadsim: error: {exc.strerror or exc}"
-              + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:              # a signal before the run loop took over
-        print("quadsim: stopped before the run started", file=sys.stderr)
-        return 0
+
+    return run_cli("quadsim", command, interrupted=_stopped_before_start)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,12 +1,24 @@
-"""Pieces every subcommand shares: preset option, JSON output, value checks."""
+"""Pieces every subcommand shares: preset option, JSON output, value checks.
+
+The value checks (``number_arg`` and its instances) are quadsim's too, so they live in
+:mod:`protocol.cli` and are re-exported here.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
+from protocol.cli import (  # noqa: F401 - re-exported for the subcommands
+    baud_rate,
+    nonneg_float,
+    nonneg_int,
+    number_arg,
+    port,
+    positive_float,
+    probability,
+)
 from protocol.errors import ConfigError
 
 
@@ -14,41 +26,6 @@ def add_preset_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="kth",
                         help="a shipped preset (kth, ae353, leuven, wpi, borgwarner) or a path "
                              "to a preset TOML file (default: kth)")
-
-
-def number_arg(kind: type, *, lo: float | None = None, hi: float | None = None,
-               lo_open: bool = False, what: str = "a number"):
-    """An argparse ``type=`` that parses ``kind`` and checks ``lo <= value <= hi`` (``lo <``
-    with ``lo_open``); its error names the bound, so the CLI's one-line message says why."""
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-        too_low = lo is not None and (value <= lo if lo_open else value < lo)
-        if too_low or (hi is not None and value > hi):
-            low = "" if lo is None else (f"> {_num(lo)}" if lo_open else f">= {_num(lo)}")
-            high = "" if hi is None else f"<= {_num(hi)}"
-            raise argparse.ArgumentTypeError(
-                f"must be {' and '.join(b for b in (low, high) if b)}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _num(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else f"{value:g}"
-
-
-positive_float = number_arg(float, lo=0.0, lo_open=True)
-nonneg_float = number_arg(float, lo=0.0)
-nonneg_int = number_arg(int, lo=0, what="an integer")
-probability = number_arg(float, lo=0.0, hi=1.0)
-#: 8N1 rates a USB-serial adapter can do (quadsim accepts the same range)
-baud_rate = number_arg(int, lo=300, hi=4_000_000, what="an integer")
 
 
 def write_json(result: dict, target: str | None) -> None:

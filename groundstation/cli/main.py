@@ -3,17 +3,17 @@
 Each subcommand lives in its own module with ``register(subparsers)``; heavy imports happen inside
 the command so that ``quadgs --help`` and argument errors stay fast.  Every failure a user can cause
 (bad arguments, unreadable or invalid files, a peer that never answers) ends as one line on stderr
-and exit status 2, never a traceback.
+and exit status 2, never a traceback: the exit rule of :func:`protocol.cli.run_cli`, which quadsim
+follows too.
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import os
 import sys
 
-from protocol.errors import QuadstackError
+from protocol.cli import EXIT_USAGE, OneLineParser, UsageError, run_cli
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMAND_MODULES = (
@@ -24,18 +24,7 @@ COMMAND_MODULES = (
     "groundstation.cli.bench",
 )
 
-EXIT_USAGE = 2
-
-
-class UsageError(QuadstackError):
-    """A command line that cannot be acted on."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are a single line, as the CLI contract asks."""
-
-    def error(self, message: str):  # noqa: D401 - argparse hook
-        raise UsageError(f"{self.prog}: {message}")
+__all__ = ["EXIT_USAGE", "OneLineParser", "UsageError", "build_parser", "main"]
 
 
 def build_parser() -> OneLineParser:
@@ -57,33 +46,25 @@ def build_parser() -> OneLineParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    # the reader went away (quadgs ... | head): the interpreter's final flush must not fail too
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["fly", *argv]
+
+    def command() -> int:
         parser = build_parser()
-        if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
-            argv = ["fly", *argv]
         args = parser.parse_args(argv)
         if getattr(args, "func", None) is None:
             parser.print_help()
             return EXIT_USAGE
         return int(args.func(args) or 0)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except QuadstackError as exc:
-        print(f"quadgs: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:
-        # the reader went away (quadgs ... | head): not an error; silence the final flush
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except OSError as exc:
-        print(f"quadgs: error: {exc.strerror or exc}"
-              + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        return 130
+
+    return run_cli("quadgs", command, broken_pipe=_silence_stdout)
 
 
 if __name__ == "__main__":  # pragma: no cover
