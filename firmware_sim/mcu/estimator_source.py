@@ -61,7 +61,7 @@ WARMUP_ARM_S = 3.0
 #: feedback by ~25 deg at the roll/pitch loop's crossover (~3 Hz with the 40 ms motors and the
 #: link's one-cycle delay, predictor on): with the LQR that models the motor lag the phase
 #: margin is 15 deg at 10 Hz and 33 deg at 30 Hz (a 12-state LQR goes unstable at 10 Hz);
-#: ``python -m groundstation.estimation.loop_margins``.  10 Hz stays selectable
+#: ``python -m groundstation.control.loop_margins``.  10 Hz stays selectable
 #: (``rate_cutoff_hz``).
 DEFAULT_RATE_CUTOFF_HZ = 30.0
 

@@ -13,7 +13,7 @@ linear drag terms the thesis leaves out):
 :func:`actuated_model` adds the preset's motor lag as four more states (the applied wrench):
 40 ms of lag against a 100 Hz loop is not negligible — a gain designed without it keeps only a
 fraction of its phase margin on the flown vehicle (``python -m
-groundstation.estimation.loop_margins``).
+groundstation.control.loop_margins``).
 """
 
 from __future__ import annotations

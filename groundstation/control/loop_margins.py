@@ -19,7 +19,9 @@ inputs stay closed, and ``L = -(controller output j) / (input j)`` so that the c
 filter model is the drone's own design, ``scipy.signal.butter(2, fc, fs=100)``, the same call
 the firmware's ``RateFilter`` makes (a test checks they agree).
 
-``python -m groundstation.estimation.loop_margins`` prints the table in the issue's report.
+``python -m groundstation.control.loop_margins`` prints the phase and gain margins of the loop as
+designed, then with the filter, the delay and the predictor added one by one, for the design
+with the motor lag and for the 12-state one.
 """
 
 from __future__ import annotations
@@ -34,8 +36,8 @@ from scipy import signal
 
 from protocol.state_vector import N_STATES, P, R
 
-from ..control.discretise import zoh
-from ..control.lqr import LqrDesign
+from .discretise import zoh
+from .lqr import LqrDesign, design_lqr
 
 _RATES = tuple(range(P, R + 1))
 
@@ -217,11 +219,9 @@ def loop_margins(loop: control.StateSpace, n_points: int = 4000) -> LoopMargins:
 
 def margin_table(params, *, channel: int = 1, cutoff_hz: float = 10.0,
                  predictor_delay_s: float | None = None) -> list[tuple[str, LoopMargins]]:
-    """The comparison of the report, on the flown plant (with the preset's motor lag): the
-    loop as designed, + filter, + delay (+ predictor); for the design that models the motor
-    lag (the default) and for the 12-state design that does not."""
-    from ..control.lqr import design_lqr
-
+    """Margins on the flown plant (with the preset's motor lag): the loop as designed,
+    + filter, + delay (+ predictor); for the design that models the motor lag (the default)
+    and for the 12-state design that does not."""
     fs = params.rates.control_hz
     filt = butterworth_rates(cutoff_hz, fs)
     pred = predictor_delay_s or 1.0 / fs

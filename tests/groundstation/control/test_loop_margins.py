@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 
 from firmware_sim.estimation import RateFilter
-from groundstation.control.lqr import design_lqr
-from groundstation.estimation.loop_margins import (
+from groundstation.control.loop_margins import (
     LoopConfig,
     broken_loop,
     butterworth_rates,
     loop_margins,
     phase_lag_deg,
 )
+from groundstation.control.lqr import design_lqr
 from protocol.preset import load_preset
 
 KTH = load_preset("kth")
