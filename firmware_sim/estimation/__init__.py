@@ -1,5 +1,5 @@
-"""Drone-side estimation: the rate filter, the position/velocity Kalman filter, the arming
-origin, and an offline evaluation over analytic trajectories."""
+"""Drone-side estimation: the rate filter, the position/velocity Kalman filter and the arming
+origin (their offline evaluation is a tool: :mod:`tools.offline_eval`)."""
 
 from .kf_designs import KfDesign, thesis_design, zoh_design
 from .nav_origin import NavOrigin, OriginCollector

@@ -6,8 +6,6 @@ import numpy as np
 import pytest
 
 from firmware_sim.estimation.navigator import NavConfig, Navigator
-from firmware_sim.estimation.offline_eval import replay_tick, simulate_sensors
-from firmware_sim.estimation.trajectories import EllipseTrajectory
 from firmware_sim.sensors.bmp280 import Bmp280Reading
 from firmware_sim.sensors.bno055 import Bno055Reading
 from firmware_sim.sensors.gnss import GnssReading
@@ -43,15 +41,3 @@ def test_state12_while_disarmed_has_attitude_and_filtered_rates_only():
     assert x[3:6] == pytest.approx([math.radians(5.0), 0.0, 0.0])
     assert np.all(x[6:] == 0.0)
 
-
-def test_on_the_ellipse_body_velocity_is_forward_at_2_m_s():
-    log = simulate_sensors(EllipseTrajectory(), 30.0, seed=4)
-    nav = Navigator(NavConfig(declination_deg=log.declination_deg))
-    for t_us, reading, baro, fixes in log.ticks:
-        replay_tick(nav, reading, baro, fixes)
-        if t_us == log.arm_us:
-            nav.arm()
-    x = nav.state12()
-    assert x[6:9] == pytest.approx([2.0, 0.0, 0.0], abs=0.1)      # nose along the path
-    assert x[11] == pytest.approx(-2.0, abs=0.5)
-    assert nav.healthy(log.ticks[-1][0])

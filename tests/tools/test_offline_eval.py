@@ -1,15 +1,19 @@
-"""The issue's "must show" for the drone's estimator, measured offline on 120 s runs.
+"""What the drone's estimator must achieve, measured offline on 120 s runs.
 
 Velocity RMSE < 0.1 m/s per axis without drift, z RMSE < 0.3 m, horizontal position better than
-raw GNSS; the thesis's filter side by side on the same sensor streams.  "No drift" is checked as
+raw GNSS, on a seeded hover and on the ellipse the pilot flies; the thesis's filter side by side
+on the same sensor streams.  "No drift" is checked as
 last-20-s RMSE <= first-20-s RMSE + 0.01 m/s: for a stationary error the strict inequality is a
 coin toss, while the thesis filter's drift is tenfold that margin.
 """
 
+import numpy as np
 import pytest
 
+from firmware_sim.estimation import NavConfig, Navigator
 from firmware_sim.estimation.kf_designs import thesis_design, zoh_design
-from firmware_sim.estimation.offline_eval import run_filter, simulate_sensors, trajectory_for
+from tools.offline_eval import replay_tick, run_filter, simulate_sensors, trajectory_for
+from tools.trajectories import TrackTrajectory
 
 SEED = 1
 
@@ -42,3 +46,19 @@ def test_thesis_filter_on_the_same_data_is_several_times_worse_in_velocity(resul
     for axis in (0, 1):
         assert thesis.vel_rmse_m_s[axis] > 3 * ours.vel_rmse_m_s[axis]
     assert thesis.raw_gnss_horiz_rmse_m == ours.raw_gnss_horiz_rmse_m
+
+
+def test_on_the_flown_ellipse_the_navigator_reports_the_body_velocity():
+    trajectory = TrackTrajectory()
+    log = simulate_sensors(trajectory, 30.0, seed=4)
+    nav = Navigator(NavConfig(declination_deg=log.declination_deg))
+    for t_us, reading, baro, fixes in log.ticks:
+        replay_tick(nav, reading, baro, fixes)
+        if t_us == log.arm_us:
+            nav.arm()
+    x = nav.state12()
+    truth = trajectory.truth(log.ticks[-1][0])
+    assert np.linalg.norm(truth.vel_frd_m_s) == pytest.approx(2.0, abs=1e-3)   # cruising
+    assert x[6:9] == pytest.approx(truth.vel_frd_m_s, abs=0.1)
+    assert x[11] == pytest.approx(-2.0, abs=0.5)
+    assert nav.healthy(log.ticks[-1][0])

@@ -1,16 +1,16 @@
-"""Analytic truth trajectories for evaluating the estimators without the plant.
+"""Analytic truth trajectories for evaluating the drone's estimators without the plant.
 
-Each trajectory gives exact position, velocity and acceleration (NED) as functions of time; the
+Each trajectory gives position, velocity and acceleration (NED) as functions of time; the
 attitude follows from them as it would for a multirotor: body z along minus the specific force
-(thrust direction), yaw prescribed.  Body rates come from a central difference of that analytic
-attitude (h = 0.1 ms, error ~1e-8 rad/s).  Every trajectory starts at rest on the ground at the
-NED origin (the arming point), climbs smoothly, then does its manoeuvre.
+(thrust direction), yaw prescribed.  Body rates come from a central difference of that attitude.
+Every trajectory starts at rest on the ground at the NED origin (the arming point), climbs
+smoothly, then does its manoeuvre.
 
 - :class:`HoverTrajectory`: climb to 2 m, then hover with small random motion (a few seeded
   sinusoids per axis, tens of cm, faded in).
-- :class:`EllipseTrajectory`: the KTH thesis's 10 m x 20 m ellipse (§9.2) at 2 m/s, constant
-  speed after a smooth ramp, arc-length parametrised through the incomplete elliptic integral,
-  nose along the path.
+- :class:`TrackTrajectory`: climb, hover, then fly a track of the ground station exactly as its
+  pilot flies it from the hover point: by default the KTH thesis's ellipse that R flies
+  (:func:`groundstation.teleop.pilot.kth_ellipse`, 20 m x 10 m at 2 m/s, two laps), then hold.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import ellipe, ellipeinc
+from scipy.interpolate import make_interp_spline
 
 from firmware_sim.plant.truth import RigidBodyTruth
+from groundstation.teleop.pilot import kth_ellipse
 from protocol.frames import euler_from_rot
 
 GRAVITY_M_S2 = 9.80665
@@ -145,62 +146,65 @@ class HoverTrajectory(Trajectory):
         return self._yaw
 
 
-class EllipseTrajectory(Trajectory):
-    """Ellipse with semi-axes ``semi_north_m`` >= ``semi_east_m`` through the origin.
+class TrackTrajectory(Trajectory):
+    """Climb, hover ``hold_s``, then fly ``track`` from the hover point, as the pilot does.
 
-    ``r(phi) = (a sin phi, b (1 - cos phi))``: it leaves the origin heading north and turns
-    east.  Arc length ``s(phi) = a E(phi | 1 - b^2/a^2)``.
+    A rigid body cannot change its thrust direction at once, but a flown reference may change
+    its acceleration at once (the KTH ellipse does where it starts and stops braking), and its
+    attitude would jump with it.  So the truth follows the track smoothed over ``smooth_s``: its
+    positions convolved with a Gaussian of that width, through a quintic spline, whose
+    derivatives are the velocity and acceleration (consistent to rounding, with smooth rates).
+    The smoothing moves the path by about ``a smooth_s^2 / 2`` (2 mm at the ellipse's tight
+    ends, where it also slows the track by 0.1 %).
+
+    Parameters
+    ----------
+    track : object, optional
+        Anything the ground station flies: ``sample(t_s) -> FlatPoint`` and ``duration_s()``,
+        relative to its ``sample(0)``, which is put at the hover point.  The KTH ellipse R flies
+        by default; after ``duration_s()`` the track's last point is held.
+    hold_s : float
+        Hover between the climb and the track, s.
+    yaw_deg : float
+        The heading, held throughout: the pilot keeps its own heading while tracking.
+    smooth_s : float
+        Standard deviation of the smoothing, s.
     """
 
-    def __init__(self, speed_m_s: float = 2.0, semi_north_m: float = 10.0,
-                 semi_east_m: float = 5.0, ramp_s: float = 4.0, hold_s: float = 2.0, **kwargs):
+    def __init__(self, track=None, hold_s: float = 2.0, yaw_deg: float = 0.0,
+                 smooth_s: float = 0.05, **kwargs):
         super().__init__(**kwargs)
-        if semi_east_m > semi_north_m:
-            raise ValueError("semi_north_m must be the major semi-axis")
-        self._a, self._b, self._v, self._ramp_s = semi_north_m, semi_east_m, speed_m_s, ramp_s
-        self._m = 1.0 - (semi_east_m / semi_north_m) ** 2
-        self._perimeter = 4.0 * self._a * ellipe(self._m)
-        self._start_s = self.takeoff_s + self.climb_s + hold_s
-
-    def _arc(self, t_s: float) -> tuple[float, float, float]:
-        """Distance along the path and its first two derivatives."""
-        tau = (t_s - self._start_s) / self._ramp_s
-        v, tr = self._v, self._ramp_s
-        if tau <= 0.0:
-            return 0.0, 0.0, 0.0
-        if tau >= 1.0:
-            return v * tr / 2 + v * (t_s - self._start_s - tr), v, 0.0
-        return (v * tr * (tau ** 3 - tau ** 4 / 2), v * (3 * tau ** 2 - 2 * tau ** 3),
-                v * (6 * tau - 6 * tau ** 2) / tr)
-
-    def _phi(self, s_m: float) -> float:
-        """Invert the arc length by Newton's method (ds/dphi = |r'(phi)| > 0, smooth)."""
-        phi = 2.0 * math.pi * s_m / self._perimeter
-        for _ in range(30):
-            speed = math.hypot(self._a * math.cos(phi), self._b * math.sin(phi))
-            step = (self._a * ellipeinc(phi, self._m) - s_m) / speed
-            phi -= step
-            if abs(step) < 1e-13:
-                break
-        return phi
-
-    def _tangent(self, phi: float) -> tuple[np.ndarray, np.ndarray]:
-        a, b = self._a, self._b
-        d1 = np.array([a * math.cos(phi), b * math.sin(phi), 0.0])
-        d2 = np.array([-a * math.sin(phi), b * math.cos(phi), 0.0])
-        return d1, d2
+        self.track = track if track is not None else kth_ellipse()
+        self.start_s = self.takeoff_s + self.climb_s + hold_s
+        self._yaw = math.radians(yaw_deg)
+        self._path, self._span_s = _smoothed_path(self.track, smooth_s)
+        self._vel = self._path.derivative(1)
+        self._acc = self._path.derivative(2)
 
     def pva(self, t_s: float) -> PVA:
-        p, v, acc = self.climb_pva(t_s)
-        s, ds, dds = self._arc(t_s)
-        phi = self._phi(s)
-        d1, d2 = self._tangent(phi)
-        norm = float(np.linalg.norm(d1))
-        phid = ds / norm
-        phidd = (dds - float(d1 @ d2) / norm * phid ** 2) / norm
-        r = np.array([self._a * math.sin(phi), self._b * (1 - math.cos(phi)), 0.0])
-        return p + r, v + d1 * phid, acc + d2 * phid ** 2 + d1 * phidd
+        p, v, a = self.climb_pva(t_s)
+        tau = t_s - self.start_s
+        first_s, last_s = self._span_s
+        if tau <= first_s:
+            return p, v, a
+        if tau >= last_s:
+            return p + self._path(last_s), v, a
+        return p + self._path(tau), v + self._vel(tau), a + self._acc(tau)
 
     def yaw_rad(self, t_s: float) -> float:
-        d1, _ = self._tangent(self._phi(self._arc(t_s)[0]))
-        return math.atan2(d1[1], d1[0])
+        return self._yaw
+
+
+def _smoothed_path(track, smooth_s: float, dt_s: float = 0.01):
+    """The track's displacement from its start, Gaussian-smoothed, as a quintic spline, and the
+    time span it covers (from before the start, where the track still rests, to past its end)."""
+    half = math.ceil(4.0 * smooth_s / dt_s)
+    kernel = np.exp(-0.5 * (np.arange(-half, half + 1) * dt_s / smooth_s) ** 2)
+    kernel /= kernel.sum()
+    n_track = math.ceil(track.duration_s() / dt_s)
+    t_s = np.arange(-2 * half, n_track + 2 * half + 1) * dt_s
+    origin = np.asarray(track.sample(0.0).pos_ned_m, float)
+    raw = np.array([track.sample(max(t, 0.0)).pos_ned_m for t in t_s]) - origin
+    smooth = np.column_stack([np.convolve(raw[:, i], kernel, mode="valid") for i in range(3)])
+    t_smooth = t_s[half:-half]
+    return make_interp_spline(t_smooth, smooth, k=5), (t_smooth[0], t_smooth[-1])

@@ -8,7 +8,11 @@ ground) fixes and pressures build the origin; at arming it is frozen and the fil
 The sensor streams are generated once per seed (:func:`simulate_sensors`) and every filter design
 runs on the same streams (:func:`run_filter`), so designs are compared on identical data.
 
-``python -m firmware_sim.estimation.offline_eval --seeds 1 2 3`` prints the comparison table.
+Two trajectories (:mod:`tools.trajectories`): a seeded hover, and the KTH ellipse as the ground
+station's pilot flies it.
+
+``python -m tools.offline_eval --seeds 1 2 3`` (from the repository root) prints the comparison
+table.
 """
 
 from __future__ import annotations
@@ -19,11 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from firmware_sim.estimation import KfDesign, NavConfig, Navigator, thesis_design, zoh_design
 from firmware_sim.sensors import Bmp280, Bmp280Config, Bno055, Bno055Config, Gnss, GnssConfig
-
-from .kf_designs import KfDesign, thesis_design, zoh_design
-from .navigator import NavConfig, Navigator
-from .trajectories import EllipseTrajectory, HoverTrajectory, Trajectory
+from tools.trajectories import HoverTrajectory, TrackTrajectory, Trajectory
 
 IMU_PERIOD_US = 10_000
 
@@ -120,8 +122,8 @@ def replay_tick(nav: Navigator, imu, baro, fixes, on_fix=None) -> None:
 
 
 def run_filter(log: SensorLog, design: KfDesign) -> EvalResult:
-    """Run ``design`` in a :class:`~.navigator.Navigator` over ``log``, as the MCU loop will,
-    arming at ``log.arm_us``; compare with the truth."""
+    """Run ``design`` in a :class:`~firmware_sim.estimation.Navigator` over ``log``, as the MCU
+    loop will, arming at ``log.arm_us``; compare with the truth."""
     nav = Navigator(NavConfig(declination_deg=log.declination_deg, design=design))
     est_pos, est_vel, raw_err = [], [], []
     def raw_gnss_error(r):
@@ -162,12 +164,12 @@ def _renamed(design: KfDesign, name: str) -> KfDesign:
 
 
 def trajectory_for(name: str, seed: int) -> Trajectory:
-    """``"hover"`` (seeded small motion) or ``"ellipse"``."""
+    """``"hover"`` (seeded small motion) or ``"ellipse"`` (the one the pilot flies)."""
     if name == "hover":
         child = np.random.SeedSequence(seed).spawn(4)[3]
         return HoverTrajectory(np.random.default_rng(child))
     if name == "ellipse":
-        return EllipseTrajectory()
+        return TrackTrajectory()
     raise ValueError(f"unknown trajectory {name!r}")
 
 
