@@ -90,8 +90,8 @@ def read_key_file(path: Path) -> bytes:
 
 def _check(args: argparse.Namespace) -> None:
     if args.vehicle == "pixhawk":
-        raise UsageError("quadsim: the pixhawk vehicle is not available yet (MAVLink comes in a "
-                         "later issue); use --vehicle arduino")
+        raise UsageError("quadsim: the pixhawk vehicle is not available yet (it has no MAVLink "
+                         "side so far); use --vehicle arduino")
     if args.lockstep:
         if args.duration is None:
             raise UsageError("quadsim: --lockstep needs --duration")

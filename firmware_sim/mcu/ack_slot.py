@@ -2,7 +2,7 @@
 
 RF24 offers only ``writeAckPayload`` (append to the 3-deep TX FIFO) and ``flush_tx`` (empty it);
 there is no "replace the queued one".  Over-queued ACK payloads make every answer two or three
-cycles stale (RF24 issues #626, #1002; FIELD-NOTES), so a newer payload must *replace* an older
+cycles stale (FIELD-NOTES: RF24's ACK payloads), so a newer payload must *replace* an older
 one that has not gone out yet, and the only way to drop that older one is to flush the FIFO and
 write the newer one.
 

@@ -4,7 +4,7 @@ estimator's errors.
 Two views of the same flight, because with an estimator they differ by the estimation error
 (GNSS-based positions are metres off):
 
-- *true* figures (the top-level keys, meaning unchanged from issue [1/7]): the plant's true
+- *true* figures (the top-level keys, the same with or without an estimator): the plant's true
   position against the reference.  They answer "where did the vehicle really go".
 - *control* figures (the ``control`` block, same keys): the state the controller received (the
   drone's report, decoded) against the reference it was compared with.  They answer "did the
@@ -41,7 +41,7 @@ def _json_key(name: str) -> str:
     return f"{name}_m_s" if name in ("u", "v", "w") else f"{name}_m"
 
 
-class FlightRecorder:
+class FlightMetrics:
     """Collects true state, reference, the controller's view, the drone's report, tilt and
     pulses once per control cycle, and the raw GNSS fixes as they reach the filter."""
 
@@ -94,7 +94,9 @@ class FlightRecorder:
 
     def summary(self, *, target_ned_m, settle_from_s: float | None,
                 step_axis: int | None = None, step_m: float = 0.0) -> dict:
-        """The JSON figures of ``quadgs sim`` (see DESIGN.md §7, issues [1/7] and [3/7])."""
+        """The JSON figures of ``quadgs sim`` (DESIGN.md §7): the true and the control view's
+        tracking figures, the largest tilt, the pulse and command ranges, and the estimator's
+        errors."""
         a = self.arrays()
         out = tracking_figures(a["t_s"], a["pos"], a["ref"], target_ned_m=target_ned_m,
                                settle_from_s=settle_from_s, step_axis=step_axis,

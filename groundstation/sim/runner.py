@@ -24,7 +24,7 @@ from ..control.lqr import design_lqr
 from ..control.predictor import StatePredictor, ack_payload_delay_s
 from ..links.serial_link import SerialLink
 from .ideal_link import IdealLinkVehicle
-from .metrics import FlightRecorder
+from .metrics import FlightMetrics as FlightRecorder
 from .rig import SerialRig, build_vehicle
 from .scenarios import Scenario, build_scenario
 

@@ -1,4 +1,5 @@
-"""Closed-loop flights of issue [1/7] through the ideal link (bytes cross, no delay, no loss)."""
+"""Closed-loop flights through the ideal link (bytes cross, no delay, no loss): hover recovery,
+steps within the rotor limits, the ellipse, determinism, and the ascii format."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
-"""Closed-loop flights of issue [2/7] through the full emulated link.
+"""Closed-loop flights through the full emulated link: hover through bursty loss, the failsafe
+on a cut link, garbled serial bytes, the ascii format and the other air data rates.
 
 Drone MCU -> nRF24 air (with loss) -> ground MCU -> 115200-baud serial line -> ground station
 LQR -> 'P' frame -> ACK payload -> drone ESCs: every byte of the real system.

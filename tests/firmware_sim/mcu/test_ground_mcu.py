@@ -80,7 +80,8 @@ def test_a_newer_pwm_replaces_an_older_unsent_one_so_answers_stay_one_cycle_old(
 
 
 def test_without_replacement_the_answers_would_be_stale():
-    """Counterfactual for the test above: plain writeAckPayload over-queues (RF24 #626)."""
+    """Counterfactual for the test above: plain writeAckPayload over-queues, and the answers
+    arrive two or more cycles late."""
     sched, v = build(airborne=True)
     v.ground.slot.offer = lambda payload: v.ground_radio.write_ack_payload(1, payload)
     FakeLaptop(sched, v.host, pwm_us=hover_pwm(v), extra_stale=True)

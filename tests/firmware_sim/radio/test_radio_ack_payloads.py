@@ -1,4 +1,5 @@
-"""ACK-payload latency: when the answer to a packet comes back (RF24 issues #626, #1002)."""
+"""ACK-payload latency: when the answer to a packet comes back, and how over-queued payloads
+make every answer stale (FIELD-NOTES: RF24's ACK payloads)."""
 
 from __future__ import annotations
 
