@@ -223,6 +223,8 @@ class RunReport:
     late_us_max: int
     late_events: int
     bridge: Bridge
+    #: paced events per lateness bin (:data:`~firmware_sim.scheduler.LATE_BIN_LABELS_MS`)
+    late_histogram: tuple[int, ...]
 
 
 def attach_bridge(scheduler: Scheduler, host, bridge: Bridge) -> None:
@@ -269,4 +271,5 @@ def run_realtime(scheduler: Scheduler, bridge: Bridge, duration_s: float | None 
         reason[0] = "peer closed"
     return RunReport(sim_s=(scheduler.now_us() - t0_us) / 1e6, wall_s=pacer.wall_elapsed_s(),
                      reason=reason[0], late_us_max=scheduler.stats.late_us_max,
-                     late_events=scheduler.stats.late_events, bridge=bridge)
+                     late_events=scheduler.stats.late_events, bridge=bridge,
+                     late_histogram=tuple(scheduler.stats.late_histogram))

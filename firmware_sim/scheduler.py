@@ -17,13 +17,22 @@ from __future__ import annotations
 
 import heapq
 import time
+from bisect import bisect_left
 from collections.abc import Callable, Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Protocol
 
 US_PER_S = 1_000_000
 #: In real time, an event more than this behind the wall clock counts as late, µs.
 LATE_THRESHOLD_US = 1_000
+#: Upper edges of the lateness histogram's bins, µs (a bin holds lateness above the previous
+#: edge up to its own; one more bin holds the rest).  The first bin is the events on time.
+LATE_BIN_EDGES_US = (LATE_THRESHOLD_US, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+#: The bins' names, in ms: "<=1", "1-2", ..., "50-100", ">100".
+LATE_BIN_LABELS_MS = (f"<={LATE_BIN_EDGES_US[0] // 1000}",
+                      *(f"{lo // 1000}-{hi // 1000}" for lo, hi in pairwise(LATE_BIN_EDGES_US)),
+                      f">{LATE_BIN_EDGES_US[-1] // 1000}")
 
 
 def s_to_us(t_s: float) -> int:
@@ -102,9 +111,18 @@ class Process(Handle):
 
 @dataclass
 class _Stats:
+    """What a run did: events dispatched and, when paced, how far behind the wall clock.
+
+    ``late_histogram[i]`` counts the paced events whose lateness falls in bin ``i``
+    (:data:`LATE_BIN_EDGES_US`, :data:`LATE_BIN_LABELS_MS`); the bins after the first add up to
+    ``late_events``.
+    """
+
     events: int = 0
     late_events: int = 0
     late_us_max: int = 0
+    late_histogram: list[int] = field(
+        default_factory=lambda: [0] * len(LATE_BIN_LABELS_MS))
 
 
 class Scheduler:
@@ -197,6 +215,7 @@ class Scheduler:
         queue = self._queue
         clock = self.clock
         worlds = self._worlds
+        stats = self.stats
         if pacer is not None:
             pacer.start(clock._now_us)
         while queue and queue[0][0] <= t_end_us and not self._stopped:
@@ -207,14 +226,17 @@ class Scheduler:
             if pacer is not None:
                 late = pacer.wait_until(t_us)
                 if late > LATE_THRESHOLD_US:  # below this it is the sleep's own granularity
-                    self.stats.late_events += 1
-                    if late > self.stats.late_us_max:
-                        self.stats.late_us_max = late
+                    stats.late_events += 1
+                    if late > stats.late_us_max:
+                        stats.late_us_max = late
+                    stats.late_histogram[bisect_left(LATE_BIN_EDGES_US, late)] += 1
+                else:
+                    stats.late_histogram[0] += 1
             if t_us > clock._now_us:
                 for world in worlds:
                     world.advance_to(t_us)
                 clock._now_us = t_us
-            self.stats.events += 1
+            stats.events += 1
             self._dispatch(t_us, item)
         if not self._stopped and t_end_us > clock._now_us:
             if pacer is not None:

@@ -99,3 +99,45 @@ def test_pacer_sleeps_to_the_wall_clock_and_reports_lateness():
     # 0.3 simulated seconds at 2x real time take 0.15 wall seconds.
     assert abs(sum(slept) - 0.15) < 1e-9
     assert sched.stats.late_events == 0
+
+
+class ScriptedPacer:
+    """A pacer that never sleeps: each wait reports the next scripted lateness, µs."""
+
+    def __init__(self, lateness_us):
+        self._lateness = iter(lateness_us)
+
+    def start(self, sim_now_us):
+        pass
+
+    def wait_until(self, sim_t_us):
+        return next(self._lateness)
+
+
+def test_every_paced_event_lands_in_one_lateness_bin():
+    from firmware_sim.scheduler import LATE_BIN_LABELS_MS
+
+    lateness = [0, 999, 1_000,              # on time: not later than the late threshold
+                1_001, 2_000,               # 1-2 ms
+                2_001, 4_999, 5_000,        # 2-5
+                9_000,                      # 5-10
+                10_001,                     # 10-20
+                49_999,                     # 20-50
+                100_000,                    # 50-100
+                100_001, 2_500_000]         # >100
+    sched = Scheduler()
+    sched.every(1_000, lambda t: None)
+    sched.run_until(1_000 * (len(lateness) - 1), ScriptedPacer(lateness))
+    hist = dict(zip(LATE_BIN_LABELS_MS, sched.stats.late_histogram, strict=True))
+    assert hist == {"<=1": 3, "1-2": 2, "2-5": 3, "5-10": 1, "10-20": 1, "20-50": 1,
+                    "50-100": 1, ">100": 2}
+    assert sum(sched.stats.late_histogram) == sched.stats.events == len(lateness)
+    assert sum(sched.stats.late_histogram[1:]) == sched.stats.late_events == 11
+    assert sched.stats.late_us_max == 2_500_000
+
+
+def test_lockstep_runs_are_not_paced_and_bin_nothing():
+    sched = Scheduler()
+    sched.every(1_000, lambda t: None)
+    sched.run_until(50_000)
+    assert sched.stats.events == 51 and sum(sched.stats.late_histogram) == 0

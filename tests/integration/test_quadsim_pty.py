@@ -112,7 +112,7 @@ def test_pty_carries_state_heartbeat_telemetry_and_arming_then_sigterm_ends_it()
     assert rc == 0
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("quadsim: stopped (signal SIGTERM)")
-    assert "max late" in lines[0]
+    assert "max late" in lines[0] and "late histogram ms <=1:" in lines[0]
 
 
 def test_closing_the_pty_peer_ends_the_run_cleanly():
