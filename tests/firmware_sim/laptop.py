@@ -23,6 +23,7 @@ from protocol.serial_messages import (
     split_state_payload,
 )
 from protocol.state_packets import decode_state
+from protocol.wire_format import WireFormat
 
 
 class FakeLaptop:
@@ -56,7 +57,7 @@ class FakeLaptop:
                  heartbeat=False, heartbeat_format=None):
         self.sched = scheduler
         self.transport = transport
-        self.fmt = fmt
+        self.fmt = WireFormat(fmt)
         self.pwm_us = tuple(pwm_us)
         self.arm = arm
         self.extra_stale = extra_stale
@@ -110,15 +111,16 @@ class FakeLaptop:
         if not self.enabled:
             return
         command = "none"
-        if (self._arm_always or self._arm_left) and self.fmt == "binary":
+        if (self._arm_always or self._arm_left) and self.fmt.carries_command:
             command = "arm"
             self._arm_left = max(0, self._arm_left - 1)
-        cmd = PwmCommand(seq=seq, pwm_us=self.pwm_us, command=command)
+        pwm_format = self.fmt.pwm_format
+        cmd = PwmCommand(seq=seq if pwm_format.carries_seq else None, pwm_us=self.pwm_us,
+                         command=command)
         if self.signer is not None:
             payload = self.signer.sign(cmd)
         else:
-            payload = encode_pwm(cmd if self.fmt == "binary" else
-                                 PwmCommand(None, self.pwm_us), self.fmt)
+            payload = encode_pwm(cmd, pwm_format)
         self._write(FRAME_PWM, payload)
         self.sent += 1
 
