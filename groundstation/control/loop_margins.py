@@ -19,7 +19,9 @@ inputs stay closed, and ``L = -(controller output j) / (input j)`` so that the c
 filter model is the drone's own design, ``scipy.signal.butter(2, fc, fs=100)``, the same call
 the firmware's ``RateFilter`` makes (a test checks they agree).
 
-``python -m groundstation.estimation.loop_margins`` prints the table in the issue's report.
+``python -m groundstation.control.loop_margins`` prints the phase and gain margins of the loop as
+designed, then with the filter, the delay and the predictor added one by one, for the design
+with the motor lag and for the 12-state one.
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ from scipy import signal
 
 from protocol.state_vector import N_STATES, P, R
 
-from ..control.lqr import LqrDesign
+from .discretise import zoh
+from .lqr import LqrDesign, design_lqr
 
 _RATES = tuple(range(P, R + 1))
 
@@ -104,11 +107,6 @@ class LoopMargins:
     spectral_radius: float
 
 
-def _zoh(a, b, dt_s):
-    sysd = control.c2d(control.ss(a, b, np.eye(a.shape[0]), 0), dt_s, method="zoh")
-    return np.asarray(sysd.A), np.asarray(sysd.B)
-
-
 def _hover_part(design: LqrDesign) -> tuple[np.ndarray, np.ndarray]:
     """The 12-state rigid body (A, B from applied wrench) inside the design's model."""
     model = design.model
@@ -126,7 +124,7 @@ def _discrete_plant(design: LqrDesign, dt_s: float, tau_s: float):
         a_aug[:n, :n], a_aug[:n, n:], a_aug[n:, n:] = a, b, -np.eye(m) / tau_s
         b_aug = np.vstack([np.zeros((n, m)), np.eye(m) / tau_s])
         a, b = a_aug, b_aug
-    return _zoh(a, b, dt_s)
+    return zoh(a, b, dt_s)
 
 
 def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None = None, *,
@@ -168,7 +166,7 @@ def broken_loop(design: LqrDesign, channel: int = 1, config: LoopConfig | None =
     acted = np.vstack([seen, w_rows])
     if cfg.predictor_delay_s:
         a_m, b_m = design.model.A, design.model.B
-        a_p, b_p = _zoh(a_m, b_m, cfg.predictor_delay_s)
+        a_p, b_p = zoh(a_m, b_m, cfg.predictor_delay_s)
         acted = a_p @ acted + b_p @ d_rows          # driven by the command in flight
     k_all = np.hstack([k_x, k_w]) if nw else k_x
     ctrl = -k_all @ acted                            # controller output, rows over X
@@ -221,11 +219,9 @@ def loop_margins(loop: control.StateSpace, n_points: int = 4000) -> LoopMargins:
 
 def margin_table(params, *, channel: int = 1, cutoff_hz: float = 10.0,
                  predictor_delay_s: float | None = None) -> list[tuple[str, LoopMargins]]:
-    """The comparison of the report, on the flown plant (with the preset's motor lag): the
-    loop as designed, + filter, + delay (+ predictor); for the design that models the motor
-    lag (the default) and for the 12-state design that does not."""
-    from ..control.lqr import design_lqr
-
+    """Margins on the flown plant (with the preset's motor lag): the loop as designed,
+    + filter, + delay (+ predictor); for the design that models the motor lag (the default)
+    and for the 12-state design that does not."""
     fs = params.rates.control_hz
     filt = butterworth_rates(cutoff_hz, fs)
     pred = predictor_delay_s or 1.0 / fs
