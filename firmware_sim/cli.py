@@ -164,8 +164,8 @@ def _run(args: argparse.Namespace) -> int:
         json.dump(vehicle.stats(), sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
-    realtime.warm_up(vehicle.params)
     bridge = _open_bridge(args)
+    realtime.pace_garbage_collector(scheduler)
     try:
         realtime.attach_bridge(scheduler, vehicle.host, bridge)
         print(bridge.endpoint, flush=True)

@@ -12,6 +12,7 @@ Bytes for a peer that is not connected are dropped, as a UART's are with nobody 
 from __future__ import annotations
 
 import errno
+import gc
 import os
 import select
 import signal
@@ -203,14 +204,25 @@ class SerialUrlBridge(Bridge):
         self._port.close()
 
 
-def warm_up(params) -> None:
-    """Load the plant's compiled kernels now, not during the paced run (≈0.25 s from the cache:
-    the first paced event would otherwise start a quarter of a second late)."""
-    from firmware_sim.plant import Plant
+#: Collector generations run by the paced vehicle itself, at these periods of simulated time.
+GC_PERIODS_US = {0: 100_000, 1: 1_000_000, 2: 30_000_000}
 
-    spare = Plant(params, hovering=True, on_ground=False)
-    spare.advance_to(2 * spare.step_us)
-    spare.truth()
+
+def pace_garbage_collector(scheduler: Scheduler) -> None:
+    """Keep the garbage collector off the paced run's events.
+
+    What exists now (numpy, scipy, numba, the vehicle) lives for the whole run: it is frozen out
+    of the collector's sight, automatic collection is turned off, and each generation is
+    collected by a task of its own at :data:`GC_PERIODS_US`, between the vehicle's events.  A
+    collection the interpreter starts on its own can land inside a drone cycle and, for a full
+    one over everything loaded, hold it for tens of milliseconds.
+    """
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    for gen, period_us in GC_PERIODS_US.items():
+        scheduler.every(period_us, lambda _now_us, g=gen: gc.collect(g), priority=50,
+                        name=f"gc-{gen}")
 
 
 @dataclass

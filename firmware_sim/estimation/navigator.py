@@ -57,7 +57,8 @@ class Navigator:
 
     def __init__(self, config: NavConfig | None = None):
         self.config = config or NavConfig()
-        self.kf = PositionKf(self.config.design)
+        self.kf = PositionKf(self.config.design,
+                             nominal_dt_us=round(1e6 / self.config.imu_rate_hz))
         self._rates = RateFilter(self.config.rate_cutoff_hz, self.config.imu_rate_hz)
         self._collector = OriginCollector()
         self.origin: NavOrigin | None = None

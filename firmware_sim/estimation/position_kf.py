@@ -76,6 +76,8 @@ class PositionKf:
     history_s : float
         How far back a delayed GNSS fix may reach; older fixes are applied late and counted in
         ``stale_fixes``.
+    nominal_dt_us : int, optional
+        The IMU period: its discrete model is computed at once (others when first needed).
 
     Attributes
     ----------
@@ -84,7 +86,8 @@ class PositionKf:
     stale_fixes : int
     """
 
-    def __init__(self, design: KfDesign, history_s: float = 0.5):
+    def __init__(self, design: KfDesign, history_s: float = 0.5,
+                 nominal_dt_us: int | None = None):
         self.design = design
         n = design.n_states
         self._kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=3)
@@ -100,6 +103,10 @@ class PositionKf:
         self.last_gnss_t_us: int | None = None
         self.rejected = {"gnss_pos": 0, "gnss_vel": 0, "baro": 0}
         self.stale_fixes = 0
+        if nominal_dt_us is not None:
+            # discretised now, not at the first prediction: two matrix exponentials take
+            # milliseconds, a real-time vehicle's first cycle after arming
+            self._model(int(nominal_dt_us))
 
     # -- lifecycle -----------------------------------------------------------------------
     def start(self, t_us: int, pos_ned_m=(0.0, 0.0, 0.0), vel_ned_m_s=(0.0, 0.0, 0.0)) -> None:
