@@ -1,119 +1,183 @@
-"""One flight: link, autopilot and pilot on one ``poll(now_us)``, and its result.
+"""The flight core: one link, the autopilot and the pilot on one ``poll(now_us)``, and its events.
 
-:class:`FlightSession` is clock-agnostic.  ``quadgs fly --headless --serial`` calls
-:meth:`FlightSession.poll` with wall µs in a loop; the lockstep embedded flight schedules it on
-the simulation clock against the in-memory serial line of the simulated vehicle; the TUI calls it
-from its own loop and forwards key presses with :meth:`FlightSession.press`.  The same bytes and
-the same key semantics in every case.
+:class:`FlightSession` is clock-agnostic: the real-time loop
+(:mod:`groundstation.realtime`) polls it with wall µs, a lockstep flight on the simulation clock.
+It is the link's listener: every state the link decodes is answered at once (autopilot, then
+``link.send``), and every edge of the flight is published as one typed event
+(:mod:`groundstation.events`) to the session's listeners — the recorder, the screen, the JSON
+result.  Nothing outside the session detects edges.
 
-A key script starts when the first state arrives (a person also waits for the link to come up),
-and the session is done when the script is over and the vehicle is settled (landed and disarmed,
-killed, in failsafe, or never armed), when the pilot quit (Esc) and settled, or at ``duration_s``.
+A key script starts when the first state arrives (a person also waits for the link to come up).
+The session is done when the script is over and the vehicle is settled (landed and disarmed,
+killed, in failsafe, or never armed; a script that ends with the vehicle in the air and
+no ``duration_s`` lands it first, as Esc does), when the pilot quit (Esc) and settled, at
+``duration_s``, when nobody answered within ``peer_timeout_s``, or when stopped from outside.  "Quit now"
+(:meth:`FlightSession.quit_now`) kills the motors first if they may be running and keeps
+answering for :data:`KILL_HOLD_US` so the kill reaches the drone.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from protocol.preset import VehicleParams
+from protocol.errors import QuadstackError
 from protocol.state_packets import StateSample
-from protocol.transport import ByteTransport
 
-from .autopilot import Autopilot
-from .control.loop import ControlLoop
-from .control.lqr import LqrDesign, design_lqr
-from .control.predictor import StatePredictor
-from .links.health import LinkHealth
-from .links.serial_link import SerialLink
+from .autopilot import Autopilot, Pilot
+from .events import (
+    CycleAnswered,
+    FlightEnded,
+    FlightEvent,
+    KeyPressed,
+    LinkLost,
+    Listener,
+    ModeChanged,
+    Notice,
+)
+from .links.base import LinkHealth, VehicleLink
+from .links.transports import TransportClosedError
 from .teleop.modes import Mode
-from .teleop.pilot import KeyResult, TeleopPilot
-from .teleop.reference import TeleopConfig
+from .teleop.pilot import SETTLED, KeyResult, TeleopPilot
 from .teleop.script import KeyScript
 
-if TYPE_CHECKING:  # the logs and the timer are only passed in: no pymavlink import here
+if TYPE_CHECKING:  # only passed in
     from .loop_timing import LoopTimer
-    from .telemetry.recorder import FlightRecorder
+
+#: After a quit-now kill, keep answering this long so the kill command reaches the drone.
+KILL_HOLD_US = 200_000
 
 
 class FlightSession:
-    """A flight from the laptop's side (see the module docstring).
+    """A flight from the ground station's side (see the module docstring).
 
     Parameters
     ----------
-    link : SerialLink
-        Built with ``on_state=autopilot.on_state_packets``.
+    link : VehicleLink
+        The session becomes its listener.
     autopilot : Autopilot
         Whose pilot is ``pilot``.
-    pilot : TeleopPilot
+    pilot : Pilot
+        A :class:`~groundstation.teleop.pilot.TeleopPilot` for keys (its mode changes are
+        published), or any other :class:`~groundstation.autopilot.Pilot`.
     script : KeyScript, optional
         Keys to press (headless); None for an interactive session.
     duration_s : float, optional
         End the session this long after its first poll.
-    recorder : FlightRecorder, optional
-        Writes the flight's logs; :meth:`poll` hands it each poll's news.
+    peer_timeout_s : float, optional
+        End it with an error when the vehicle has not answered this long after the first poll.
+    link_label : str
+        What the link is (a port, a URL), for messages.
+    ground_z_m : float
+        NED down coordinate of the ground, for the maximum altitude.
     timer : LoopTimer, optional
-        Told when each poll starts (the handler it times is wired into ``link``).
+        Told when each poll starts and each answer is written (real time only).
     """
 
-    def __init__(self, link: SerialLink, autopilot: Autopilot, pilot: TeleopPilot,
+    def __init__(self, link: VehicleLink, autopilot: Autopilot, pilot: Pilot,
                  script: KeyScript | None = None, *, duration_s: float | None = None,
-                 recorder: FlightRecorder | None = None, timer: LoopTimer | None = None):
+                 peer_timeout_s: float | None = None, link_label: str = "the vehicle",
+                 ground_z_m: float = 0.0, timer: LoopTimer | None = None):
         self.link = link
-        self.recorder = recorder
-        self.timer = timer
         self.autopilot = autopilot
         self.pilot = pilot
         self.script = script
+        self.timer = timer
+        self.link_label = link_label
+        self.ground_z_m = ground_z_m
         self.duration_us = None if duration_s is None else round(duration_s * 1e6)
+        self.peer_timeout_us = None if peer_timeout_s is None else round(peer_timeout_s * 1e6)
         self.start_us: int | None = None
         self.now_us: int | None = None
         self.script_start_us: int | None = None
         self.keys: list[tuple[int, KeyResult]] = []
+        self.timeline: list[tuple[int, Mode, str]] = []
         self.max_alt_m: float | None = None
         self.end_reason: str | None = None
+        self.error: str | None = None
+        self.last_sample: StateSample | None = None
+        self._listeners: list[Listener] = []
         self._next_press = 0
-        self._was_lost = False
-        self._last_sample: StateSample | None = None
+        self._hold_until_us: int | None = None
+        self._landing_after_script = False
+        self._ended = False
+        self._poll_ns = 0
+        link.listener = self
+        if isinstance(pilot, TeleopPilot):
+            pilot.on_mode = self._on_mode
+
+    # ------------------------------------------------------------------ listeners
+
+    def subscribe(self, listener: Listener) -> None:
+        """Call ``listener(event)`` for every event from now on."""
+        self._listeners.append(listener)
+
+    def publish(self, event: FlightEvent) -> None:
+        for listener in self._listeners:
+            listener(event)
 
     # ------------------------------------------------------------------ driving
 
     def poll(self, now_us: int) -> None:
-        """Run everything due at ``now_us``: the link (and through it the autopilot), the
-        LINK LOST notice, and the script's due key presses."""
+        """Run everything due at ``now_us``: the link (and through it every answer), the
+        script's due key presses, and the end conditions."""
         if self.timer is not None:
-            self.timer.tick()
+            self._poll_ns = self.timer.poll_started()
         if self.start_us is None:
             self.start_us = now_us
         self.now_us = now_us
-        self.link.poll(now_us)
-        if self.link.lost and not self._was_lost:
-            self.pilot.on_link_lost(now_us)
-        self._was_lost = self.link.lost
-        self._watch_sample()
+        try:
+            self.link.poll(now_us)
+        except TransportClosedError as exc:
+            self.stop("peer closed", error=str(exc))
+        except QuadstackError as exc:  # a peer the link refuses (its format, its version)
+            self.stop("link refused", error=str(exc))
         self._feed_script(now_us)
         self._check_done(now_us)
-        if self.recorder is not None:
-            self.recorder.record(self, now_us)
 
     def press(self, key: str, now_us: int) -> KeyResult:
-        """A key press (interactive, or from the script); recorded for the result."""
+        """A key press (interactive, or from the script)."""
         result = self.pilot.press(key, now_us)
         self.keys.append((now_us, result))
+        self.publish(KeyPressed(now_us, result))
         return result
 
-    def stop(self, reason: str) -> None:
-        """End the session from outside (Ctrl+C, a closed port)."""
+    def note(self, text: str, now_us: int | None = None, *, severity: int = 6,
+             source: str = "debug") -> None:
+        """A line for the flight's log from outside the session (a debug link cut, Ctrl+C)."""
+        self.publish(Notice(self._now(now_us), text, severity, source))
+
+    def stop(self, reason: str, *, error: str | None = None) -> None:
+        """End the session from outside (Ctrl+C, a closed port); the first reason wins."""
         if self.end_reason is None:
-            self.end_reason = reason
+            self.end_reason, self.error = reason, error
+        self._check_done(self._now(None))
+
+    def quit_now(self, now_us: int, reason: str) -> None:
+        """Stop safely: kill the motors if they may be running (and keep answering for
+        :data:`KILL_HOLD_US` so the kill reaches the drone); settled or no link: stop now."""
+        if self.end_reason is not None:
+            return
+        pilot = self.pilot
+        if pilot.mode not in SETTLED and self.link.peer_seen and not self.link.lost \
+                and isinstance(pilot, TeleopPilot):
+            self.press("k", now_us)
+            self.press("k", now_us)
+            self.publish(Notice(now_us, f"{reason}: motors killed, stopping", 4, "key"))
+            self._hold_until_us = now_us + KILL_HOLD_US
+        self.stop(reason)
 
     def health(self, now_us: int | None = None) -> LinkHealth:
-        if now_us is None:
-            now_us = self.now_us if self.now_us is not None else 0
-        return self.link.health(now_us)
+        return self.link.health(self._now(now_us))
 
     @property
     def done(self) -> bool:
-        return self.end_reason is not None
+        """Over, and a quit-now kill has had its time to reach the drone."""
+        return self._ended
+
+    @property
+    def script_pressed(self) -> int:
+        """How many of the script's presses have been made."""
+        return self._next_press
 
     @property
     def script_done(self) -> bool:
@@ -121,22 +185,49 @@ class FlightSession:
             return False
         return self.now_us - self.script_start_us >= self.script.duration_us
 
-    # ------------------------------------------------------------------ internals
+    # ------------------------------------------------------------------ the link's listener
 
-    def _watch_sample(self) -> None:
-        sample = self.autopilot.last_sample
-        if sample is None or sample is self._last_sample:
-            return
-        self._last_sample = sample
-        alt_m = self.pilot.config.ground_z_m - sample.z_m
+    def on_state(self, sample: StateSample, now_us: int) -> None:
+        start_ns = self._poll_ns
+        if self.timer is not None:
+            start_ns = self.timer.clock_ns()
+        command = self.autopilot.answer(sample, now_us)
+        if self.link.send(command, now_us) and self.timer is not None:
+            self.timer.answered(start_ns)
+        self.last_sample = sample
+        alt_m = self.ground_z_m - sample.z_m
         if self.max_alt_m is None or alt_m > self.max_alt_m:
             self.max_alt_m = alt_m
+        if self._listeners:
+            ref = self.pilot.reference
+            self.publish(CycleAnswered(
+                now_us, sample, command.pwm_us,
+                None if ref is None else tuple(ref.pos_ned_m.tolist()),
+                None if ref is None else float(ref.yaw_rad)))
+
+    def on_link_event(self, event: FlightEvent) -> None:
+        if isinstance(event, LinkLost) and isinstance(self.pilot, TeleopPilot):
+            self.publish(event)             # LINK LOST before the mode it causes
+            self.pilot.on_link_lost(event.t_us)
+            return
+        self.publish(event)
+
+    # ------------------------------------------------------------------ internals
+
+    def _on_mode(self, t_us: int, mode: Mode, cause: str, message: str) -> None:
+        self.timeline.append((t_us, mode, cause))
+        self.publish(ModeChanged(t_us, mode, cause, message))
+
+    def _now(self, now_us: int | None) -> int:
+        if now_us is not None:
+            return now_us
+        return self.now_us if self.now_us is not None else 0
 
     def _feed_script(self, now_us: int) -> None:
-        if self.script is None:
+        if self.script is None or self.end_reason is not None:
             return
         if self.script_start_us is None:
-            if self._last_sample is None:
+            if self.last_sample is None:
                 return
             self.script_start_us = now_us
         self._next_press, keys = self.script.due(self._next_press,
@@ -145,100 +236,33 @@ class FlightSession:
             self.press(key, now_us)
 
     def _check_done(self, now_us: int) -> None:
-        if self.end_reason is not None:
+        if self._ended:
             return
-        if self.pilot.finished and self.pilot.settled:
-            self.end_reason = "quit"
-        elif self.script_done and self.pilot.settled:
-            self.end_reason = "script done"
-        elif self.duration_us is not None and now_us - self.start_us >= self.duration_us:
-            self.end_reason = "duration"
-
-    # ------------------------------------------------------------------ result
-
-    def result(self) -> dict:
-        """The ``fly --headless`` JSON object (DESIGN.md §7), plus what helps to read it."""
-        now_us = self.now_us if self.now_us is not None else 0
-        start_us = self.start_us if self.start_us is not None else now_us
-        h = self.link.health(now_us)
-        sample = self.autopilot.last_sample
-
-        def rel_s(t_us: int) -> float:
-            return round((t_us - start_us) / 1e6, 6)
-
-        refusals = [(t, r) for t, r in self.keys if r.status == "refused"]
-        return {
-            "final_mode": self.pilot.mode.value,
-            "max_alt_m": self.max_alt_m,
-            "duration_s": rel_s(now_us),
-            "end_reason": self.end_reason,
-            "landed": self.pilot.mode is Mode.LANDED,
-            "link": link_stats(h, self.link),
-            "final_state": None if sample is None else {
-                "pos_ned_m": [sample.x_m, sample.y_m, sample.z_m], "armed": sample.armed,
-                "failsafe": sample.failsafe},
-            "script": None if self.script is None else {
-                "text": self.script.text, "presses": len(self.script.presses),
-                "pressed": self._next_press, "done": self.script_done,
-                "started_s": None if self.script_start_us is None
-                else rel_s(self.script_start_us)},
-            "timeline": [{"t_s": rel_s(t), "mode": m.value, "cause": c}
-                         for t, m, c in self.pilot.timeline],
-            "keys": [{"t_s": rel_s(t), "key": r.key, "status": r.status, "message": r.message}
-                     for t, r in self.keys],
-            "refusals": [{"t_s": rel_s(t), "key": r.key, "reason": r.message}
-                         for t, r in refusals],
-            "autopilot_decode_errors": self.autopilot.decode_errors,
-        }
-
-
-def link_stats(h: LinkHealth, link: SerialLink) -> dict:
-    """The ``link`` block of the result: the DESIGN.md §7 counters first, then the rest."""
-    return {
-        "sent": h.sent, "acked": h.acked, "lost": h.lost, "crc_errors": h.crc_errors,
-        "resyncs": h.serial_resyncs + (h.mcu_resyncs or 0),
-        "failsafe_events": h.failsafe_events,
-        "format": link.fmt, "states_received": h.states_received,
-        "states_missed": h.states_missed, "duplicates": h.duplicates,
-        "loss_pct": h.loss_pct, "state_rate_hz": h.state_rate_hz, "rtt_ms": h.rtt_ms,
-        "ack_age_ms": h.ack_age_ms,
-        "link_lost_events": h.lost_events, "recoveries": h.recoveries,
-        "serial_resyncs": h.serial_resyncs, "mcu_resyncs": h.mcu_resyncs,
-        "drops": dict(h.drops), "peer_format": h.peer_format,
-        "heartbeats_sent": link.heartbeats_sent, "heartbeats_received": h.heartbeats_received,
-        "errors_received": h.errors_received, "last_error": h.last_error,
-        "mcu": h.as_dict()["mcu"],
-    }
-
-
-def build_session(transport: ByteTransport, params: VehicleParams, *, fmt: str = "binary",
-                  script: KeyScript | None = None, duration_s: float | None = None,
-                  design: LqrDesign | None = None, config: TeleopConfig | None = None,
-                  track=None, predictor: StatePredictor | None = None,
-                  recorder: FlightRecorder | None = None,
-                  timer: LoopTimer | None = None,
-                  command_delay_cycles: int = 1) -> FlightSession:
-    """Assemble pilot, control loop, autopilot, link and session on one transport.
-
-    The one place the real-time CLI, the TUI and the lockstep embedded flight build a flight, so
-    they fly with the same parts.  ``design`` defaults to the preset's discrete LQR;
-    ``predictor`` adds latency compensation over the link's known delay; ``recorder`` logs the
-    flight (tlog and serial traffic); ``timer`` measures the control loop's regularity;
-    ``command_delay_cycles`` is when an answer takes effect: 1 on the ACK-payload link (a
-    ground MCU on a serial port, the embedded nRF24 vehicle), 0 on the embedded ideal link.
-    """
-    pilot = TeleopPilot(config, track=track)
-    loop = ControlLoop(params, design if design is not None else design_lqr(params),
-                       predictor=predictor, command_delay_cycles=command_delay_cycles)
-    autopilot = Autopilot(loop, pilot, fmt=fmt)
-    handler = autopilot.on_state_packets
-    if timer is not None:
-        handler = timer.wrap(handler)
-    if recorder is not None:
-        transport = recorder.tap(transport)
-        handler = recorder.capture(handler, autopilot, pilot)
-    link = SerialLink(transport, handler, fmt=fmt,
-                      failsafe_timeout_s=pilot.config.failsafe_timeout_s,
-                      expected_rate_hz=float(params.rates.mcu_hz))
-    return FlightSession(link, autopilot, pilot, script, duration_s=duration_s,
-                         recorder=recorder, timer=timer)
+        if self.end_reason is None:
+            start = self.start_us if self.start_us is not None else now_us
+            pilot = self.pilot
+            if pilot.finished and pilot.settled:
+                self.end_reason = "script done" if self._landing_after_script else "quit"
+            elif self.script_done and pilot.settled:
+                self.end_reason = "script done"
+            elif self.script_done and self.duration_us is None \
+                    and not self._landing_after_script and isinstance(pilot, TeleopPilot):
+                # nothing more to do and no time limit: land rather than fly on forever
+                self._landing_after_script = True
+                self.publish(Notice(now_us, "the script is over: landing", 5, "key"))
+                self.press("esc", now_us)
+                return
+            elif self.duration_us is not None and now_us - start >= self.duration_us:
+                self.end_reason = "duration"
+            elif self.peer_timeout_us is not None and not self.link.peer_seen \
+                    and now_us - start >= self.peer_timeout_us:
+                self.end_reason = "no answer"
+                self.error = (f"no answer from {self.link_label} within "
+                              f"{self.peer_timeout_us / 1e6:g} s (is the vehicle running, the "
+                              f"baud rate right?)")
+            else:
+                return
+        if self._hold_until_us is not None and now_us < self._hold_until_us:
+            return
+        self._ended = True
+        self.publish(FlightEnded(now_us, self.end_reason, self.pilot.mode, self.error))

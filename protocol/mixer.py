@@ -191,10 +191,6 @@ class RotorActuation(Actuation):
         produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
         return pwm, produced, saturated
 
-    def pwm_from_omega(self, omega_rad_s) -> np.ndarray:
-        """ESC pulse (int µs) for a rotor speed: linear in speed, clamped to the ESC range."""
-        return np.array(self.pwm_from_command(omega_rad_s))
-
     def pwm_from_command(self, command) -> tuple[int, ...]:
         # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
         top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
@@ -221,10 +217,6 @@ class WrenchActuation(Actuation):
     """A wrench-input preset: the actuator command is the wrench itself; channel 0 is thrust
     (1000 µs = 0 N ... 2000 µs = fz_max), channels 1-3 are torques (1500 µs = 0,
     1000/2000 µs = -/+ tau_max)."""
-
-    #: No rotors to allocate to.  Kept for callers that still ask which kind they have;
-    #: :meth:`pwm_from_command` and :meth:`command_from_wrench` answer for both kinds.
-    mixer = None
 
     def __init__(self, params: VehicleParams):
         super().__init__(params, 1000, 2000)

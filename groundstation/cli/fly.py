@@ -1,29 +1,32 @@
 """``quadgs fly``: fly with the keyboard (TUI) or a key script (``--headless``).
 
-* ``--headless --serial PORT|URL``: real time against a ground MCU on a serial port, a pty
-  (``quadsim --pty``), ``socket://HOST:PORT`` or ``loop://``.  A loop polls the flight session
-  with the wall clock; the first Ctrl+C lands (Esc), a second stops at once.  Nobody answering
-  within ``--peer-timeout`` (no 'S' frame, no ground-MCU 'H') is a one-line error, exit 2.
-* ``--headless`` without ``--serial``: the embedded simulated vehicle
-  (``groundstation.sim.embedded.fly_headless``), in lockstep unless ``--realtime``.
-* without ``--headless``: the TUI (``groundstation.tui.app.run``).
+Every flight is built by :func:`groundstation.flight.build_flight` from a link URL
+(:mod:`groundstation.links.registry`):
 
-``--log FILE.tlog`` records the flight (MAVLink tlog plus the serial traffic log beside it,
-``FILE.serial.log``), flushed record by record; the TUI always records (default
-``runs/<time>.tlog``).  Real-time flights report their control-loop timing (``loop_timing``).
+* ``--serial PORT|URL``: a ground MCU on a serial port, a pty (``quadsim --pty``),
+  ``socket://HOST:PORT`` or ``loop://``, in real time;
+* ``--mavlink URL``: a MAVLink vehicle;
+* neither: the embedded simulated drone.  Headless, in this process on the simulation clock
+  (``--link nrf24|ideal``, lockstep unless ``--realtime``); in the TUI, as a quadsim child on a
+  pty.
 
-The key script is parsed before anything is opened, so a bad ``--keys`` fails at once.
+Real-time headless flights run on the one wall-clock loop (:mod:`groundstation.realtime`): the
+first Ctrl+C lands (Esc), a second kills the motors and stops.  Nobody answering within
+``--peer-timeout`` is a one-line error, exit 2.  ``--log FILE.tlog`` records the flight (the TUI
+always records, by default to ``runs/<time>.tlog``).  The key script is parsed before anything
+is opened, so a bad ``--keys`` fails at once.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
-import time
+from pathlib import Path
 
-from protocol.errors import ConfigError, QuadstackError
+from protocol.errors import ConfigError
 
+from ..flight import DEFAULT_PEER_TIMEOUT_S, FlightSpec
+from ..links.registry import SimVehicle
 from .common import (
     add_preset_option,
     baud_rate,
@@ -32,17 +35,6 @@ from .common import (
     positive_float,
     write_json,
 )
-
-POLL_PERIOD_S = 0.001
-DEFAULT_PEER_TIMEOUT_S = 3.0
-
-# the wall clock, only here (tests replace these two)
-_clock_ns = time.monotonic_ns
-_sleep = time.sleep
-
-
-class PeerTimeoutError(QuadstackError):
-    """Nobody answered on the serial link."""
 
 
 def register(subparsers) -> None:
@@ -56,12 +48,13 @@ def register(subparsers) -> None:
     where.add_argument("--serial", metavar="PORT|URL", default=None,
                        help="a serial port, pty path, socket://HOST:PORT or loop://")
     where.add_argument("--mavlink", metavar="URL", default=None,
-                       help="a MAVLink vehicle (not available yet: issue 6/7)")
+                       help="a MAVLink vehicle, e.g. udpin:127.0.0.1:14550")
     p.add_argument("--baud", type=baud_rate, default=115200, metavar="N",
                    help="serial line rate (default 115200)")
     add_preset_option(p)
-    p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default="binary",
-                   help="state/PWM wire format (default binary)")
+    p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default=None,
+                   help="pin the state/PWM wire format (default: follow the peer's heartbeat; "
+                        "binary for the embedded drone)")
     p.add_argument("--link", choices=("ideal", "nrf24"), default=None,
                    help="embedded vehicle only: the emulated link")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N",
@@ -73,7 +66,7 @@ def register(subparsers) -> None:
                    help="embedded vehicle only: radio loss model (quadsim --loss), e.g. "
                         "ge:p_good=0,p_bad=0.8,good_ms=2000,bad_ms=300")
     p.add_argument("--log", metavar="FILE.tlog", default=None,
-                   help="record telemetry here (and FILE.serial.log beside it); the TUI "
+                   help="record telemetry here (and the link's logs beside it); the TUI "
                         "records to runs/<time>.tlog by default")
     p.add_argument("--headless", action="store_true", help="no screen: fly --keys")
     p.add_argument("--keys", metavar="SCRIPT", default=None,
@@ -86,7 +79,7 @@ def register(subparsers) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="embedded vehicle: pace to the wall clock (default: lockstep)")
     p.add_argument("--peer-timeout", type=positive_float, default=DEFAULT_PEER_TIMEOUT_S,
-                   metavar="S", help="give up if the serial peer says nothing for this long "
+                   metavar="S", help="give up if the vehicle says nothing for this long "
                                      f"(default {DEFAULT_PEER_TIMEOUT_S:g})")
     p.set_defaults(func=run)
 
@@ -96,128 +89,110 @@ def run(args: argparse.Namespace) -> int:
 
     args.key_script = None if args.keys is None else parse_key_script(args.keys,
                                                                       args.key_interval)
-    if args.mavlink is not None:
-        raise ConfigError("MAVLink (Pixhawk-class) vehicles are not available yet (issue 6/7); "
-                          "fly the embedded drone (no option) or a ground MCU with --serial",
-                          key="--mavlink")
     if not args.headless:
-        return _delegate("groundstation.tui.app", "run", args,
-                         "the TUI is not available yet; use --headless --keys SCRIPT")
-    if args.serial is None:
-        return _delegate("groundstation.sim.embedded", "fly_headless", args,
-                         "the embedded simulated vehicle is not available yet; "
-                         "fly a ground MCU with --serial PORT|URL")
-    return fly_serial_headless(args)
+        return fly_tui(args)
+    return fly_headless(args)
 
 
-def _delegate(module_name: str, function: str, args: argparse.Namespace, missing: str) -> int:
+def tui_spec(args: argparse.Namespace) -> FlightSpec:
+    """The flight the TUI flies for these options; refuses what it cannot fly."""
+    from ..telemetry.recorder import default_log_path
+
+    if args.link == "ideal":
+        raise ConfigError("the TUI flies the embedded drone over its emulated nRF24 link "
+                          "(quadsim); --link ideal is for --headless flights", key="--link")
+    log_path = Path(args.log) if args.log else default_log_path()
+    return flight_spec(args, default_url="pty:", log_path=log_path, debug_cut=True)
+
+
+def fly_tui(args: argparse.Namespace) -> int:
+    """The TUI flight; its closing lines on the terminal; exit status 2 if it failed."""
+    from ..loop_timing import timing_line
+    from ..tui.launch import fly_in_tui
+
+    backend = fly_in_tui(tui_spec(args))
+    result = backend.result
     try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        missing_name = exc.name or ""
-        if missing_name != module_name and not module_name.startswith(missing_name + "."):
-            raise  # something the module itself imports is broken: a bug, not "not built"
-        raise ConfigError(missing) from None
-    return int(getattr(module, function)(args) or 0)
+        if result is not None:
+            write_json(result, args.json)
+            if args.json != "-":
+                print(summary_line(result))
+                if result.get("loop"):
+                    print(timing_line(result["loop"]))
+                logs = result.get("log") or {}
+                print("log: " + ", ".join(v for v in logs.values() if v))
+                if result.get("vehicle_summary"):
+                    print(result["vehicle_summary"])
+        if backend.error:
+            print(f"quadgs: error: {backend.error}", file=sys.stderr)
+    except OSError:
+        pass  # no terminal left to tell (SIGHUP): the logs have it all
+    return 2 if backend.error is not None else 0
 
 
-def fly_serial_headless(args: argparse.Namespace) -> int:
-    """Real-time scripted flight against ``args.serial``; returns the exit status."""
-    from protocol.preset import load_preset
+def vehicle_url(args: argparse.Namespace, default_url: str) -> str:
+    """The link URL the options mean (``default_url`` for the embedded drone)."""
+    if args.serial is not None:
+        return args.serial
+    if args.mavlink is not None:
+        return f"mavlink:{args.mavlink}"
+    if args.link is not None:
+        return f"embedded:{args.link}"
+    return default_url
 
-    from ..links.transports import open_serial
-    from ..loop_timing import LoopTimer
-    from ..session import build_session
 
-    if args.loss is not None:
-        raise ConfigError("--loss sets the embedded drone's radio; a real link has its own",
-                          key="--loss")
-    params = load_preset(args.preset)
-    recorder = open_recorder(args.log)
-    timer = LoopTimer()
-    session = None
+def flight_spec(args: argparse.Namespace, *, default_url: str, log_path: Path | None,
+                debug_cut: bool = False) -> FlightSpec:
+    """The :class:`FlightSpec` of ``quadgs fly`` options."""
+    return FlightSpec(
+        url=vehicle_url(args, default_url), preset=args.preset, fmt=args.fmt, baud=args.baud,
+        sim=SimVehicle(preset=args.preset, seed=args.seed, loss=args.loss or "none",
+                       estimator=args.estimator),
+        realtime=args.realtime, script=args.key_script, duration_s=args.duration,
+        peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut)
+
+
+def fly_headless(args: argparse.Namespace) -> int:
+    """A scripted flight without a screen; prints/writes the result, returns the exit status."""
+    from ..flight import build_flight
+
+    spec = flight_spec(args, default_url="embedded:nrf24",
+                       log_path=Path(args.log) if args.log else None)
+    flight = build_flight(spec)
+    if flight.clock.realtime:
+        flight.session.subscribe(_print_notices)
     try:
-        transport = open_serial(args.serial, args.baud)
-        try:
-            session = build_session(transport, params, fmt=args.fmt, script=args.key_script,
-                                    duration_s=args.duration, recorder=recorder, timer=timer)
-            error = run_realtime(session, url=args.serial, peer_timeout_s=args.peer_timeout)
-        finally:
-            transport.close()
+        # a safety net past the session's own end (its duration, the script, the landing)
+        flight.run(limit_s=None if args.duration is None else args.duration + 1.0)
     finally:
-        if recorder is not None:
-            recorder.close(session)
-    result = session.result()
-    result.update({"preset": params.name, "serial": args.serial, "baud": args.baud,
-                   "error": error, "loop_timing": timer.summary(), "log": log_paths(recorder)})
+        flight.close("interrupted")
+    result = flight.result()
     write_json(result, args.json)
     if args.json != "-":
         print(summary_line(result))
-    if error is not None:
-        print(f"quadgs: error: {error}", file=sys.stderr)
+    if result["error"] is not None:
+        print(f"quadgs: error: {result['error']}", file=sys.stderr)
         return 2
     return 0
 
 
-def open_recorder(path: str | None):
-    """The flight's logs for ``--log PATH`` (None: no logs)."""
-    if path is None:
-        return None
-    from ..telemetry.recorder import FlightRecorder
+def _print_notices(event) -> None:
+    """Real-time flights tell the terminal what the log is told (a peer's format, Ctrl+C)."""
+    from ..events import LinkLost, Notice
 
-    return FlightRecorder(path)
-
-
-def log_paths(recorder) -> dict | None:
-    if recorder is None:
-        return None
-    return {"tlog": str(recorder.tlog_path), "traffic": str(recorder.traffic_path)}
-
-
-def run_realtime(session, *, url: str, peer_timeout_s: float = DEFAULT_PEER_TIMEOUT_S,
-                 poll_period_s: float = POLL_PERIOD_S) -> str | None:
-    """Poll ``session`` with wall µs until it is done; the error that ended it, or None.
-
-    Raises
-    ------
-    PeerTimeoutError
-        No 'S' frame and no ground-MCU heartbeat within ``peer_timeout_s``.
-    """
-    from ..links.transports import TransportClosedError
-
-    t0_ns = _clock_ns()
-    peer_timeout_us = round(peer_timeout_s * 1e6)
-    interrupts = 0
-    now_us = 0
-    while not session.done:
-        try:
-            now_us = (_clock_ns() - t0_ns) // 1000
-            session.poll(now_us)
-            if not session.link.peer_seen and now_us >= peer_timeout_us:
-                raise PeerTimeoutError(
-                    f"no answer from {url} within {peer_timeout_s:g} s (no state frame or "
-                    f"ground-MCU heartbeat; is the vehicle running, the baud rate right?)")
-            _sleep(poll_period_s)
-        except TransportClosedError as exc:
-            session.stop("peer closed")
-            return str(exc)
-        except KeyboardInterrupt:
-            interrupts += 1
-            if interrupts >= 2 or not session.link.peer_seen:
-                session.stop("interrupted")
-                return None
-            session.press("esc", now_us)
-            print("quadgs fly: landing (Ctrl+C again to stop now)", file=sys.stderr)
-    return None
+    if isinstance(event, Notice):
+        print(f"quadgs fly: {event.text}", file=sys.stderr)
+    elif isinstance(event, LinkLost):
+        print("quadgs fly: LINK LOST: no state from the vehicle", file=sys.stderr)
 
 
 def summary_line(r: dict) -> str:
     link = r["link"]
     alt = "n/a" if r["max_alt_m"] is None else f"{r['max_alt_m']:.2f} m"
-    rtt = "n/a" if link["rtt_ms"] is None else f"{link['rtt_ms']:.0f} ms"
+    rtt = "n/a" if link.get("rtt_ms") is None else f"{link['rtt_ms']:.0f} ms"
     return (f"fly: {r['final_mode']} after {r['duration_s']:.1f} s ({r['end_reason']}), "
-            f"max alt {alt}; link {link['format']}: sent {link['sent']}, "
-            f"acked {link['acked']}, lost {link['lost']}, states {link['states_received']} "
-            f"(missed {link['states_missed']}), crc errors {link['crc_errors']}, "
-            f"resyncs {link['resyncs']}, failsafe events {link['failsafe_events']}, "
-            f"link lost {link['link_lost_events']}x, rtt {rtt}")
+            f"max alt {alt}; link {link['kind']} {link.get('peer_format')}: sent "
+            f"{link['sent']}, acked {link['acked']}, lost {link['lost']}, states "
+            f"{link['states_received']} (missed {link['states_missed']}), crc errors "
+            f"{link['crc_errors']}, resyncs {link['resyncs']}, failsafe events "
+            f"{link['failsafe_events']}, link lost {link['link_lost_events']}x, rtt {rtt}")

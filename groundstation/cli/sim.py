@@ -102,10 +102,11 @@ def summary_line(r: dict) -> str:
                  f"{max(est['u_m_s'], est['v_m_s'], est['w_m_s']):.3f} m/s")
     line += (f", max tilt {r['max_tilt_deg']:.1f} deg, "
              f"PWM {r['pwm_us_min']}-{r['pwm_us_max']} us")
-    link = r["link"]
-    if link["type"] == "nrf24":
-        line += (f"; link {link['acked']}/{link['sent']} acked, {link['retransmits']} "
-                 f"retransmits, {link['failsafe_events']} failsafe")
+    link, radio = r["link"], r.get("radio")
+    if radio is not None:
+        line += (f"; link {link['acked']}/{link['sent']} PWM acked, radio "
+                 f"{radio['acked']}/{radio['sent']} acked, {radio['retransmits']} "
+                 f"retransmits, {r['drone']['failsafe_events']} failsafe")
         if "motors_off_at_s" in r:
             line += f", motors off at {r['motors_off_at_s']:.3f} s"
     return line + f", {r['sim_rtf']:.0f}x real time"

@@ -171,3 +171,28 @@ def _check_weights(q, r, q_int, params):
     if np.any(np.diag(r) <= 0):
         raise ConfigError("R weights must be positive", source=params.source,
                           key="control.r_diag")
+
+
+#: The controllers ``--controller`` names: the LQR each flies (discrete at the loop rate, with
+#: integral action on x, y, z, or the continuous design run at the loop rate for comparison).
+CONTROLLER_DESIGNS = {
+    "lqr": lambda params: design_lqr(params),
+    "lqr-i": lambda params: design_lqr(params, integral=True),
+    "lqr-c": lambda params: design_lqr(params, discrete=False),
+}
+
+
+def design_for_controller(params: VehicleParams, name: str) -> LqrDesign:
+    """The design of the controller ``name`` (:data:`CONTROLLER_DESIGNS`).
+
+    Raises
+    ------
+    ConfigError
+        An unknown name.
+    """
+    try:
+        make = CONTROLLER_DESIGNS[name]
+    except KeyError:
+        raise ConfigError(f"unknown controller {name!r} (choose from "
+                          f"{', '.join(CONTROLLER_DESIGNS)})", key="--controller") from None
+    return make(params)

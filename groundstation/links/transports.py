@@ -4,8 +4,9 @@ One opener covers every way a ground MCU can be reached: a real port (``/dev/tty
 serial end of a pty that ``quadsim --pty`` prints, ``socket://HOST:PORT`` (``quadsim --tcp``, or
 ser2net) and ``loop://`` (pyserial's loopback, handy to see one's own frames).  The port is opened
 non-blocking: :meth:`SerialTransport.read_available` returns what has arrived and never waits,
-and a write that the peer does not drain gives up after ``write_timeout_s`` instead of hanging
-the control loop.
+and a write takes what the OS buffer has room for at once (a device or pty) or within
+``write_timeout_s`` (a URL handler), instead of hanging the control loop behind a peer that does
+not drain.
 """
 
 from __future__ import annotations
@@ -16,12 +17,20 @@ import serial
 
 from protocol.errors import ConfigError, QuadstackError
 
-#: How long one write may wait for a full output buffer before its bytes are dropped, s.
-#: Two control periods: long enough for a busy kernel, short enough not to stall the loop.
-DEFAULT_WRITE_TIMEOUT_S = 0.02
+#: How long one write to a pyserial URL handler (``socket://``, ``rfc2217://``) may wait for a
+#: full output buffer before its bytes are dropped, s: half a control period.  A device or pty
+#: is written directly and never waits (see :meth:`SerialTransport.write`).
+DEFAULT_WRITE_TIMEOUT_S = 0.005
 
 #: Bytes asked for per read; anything larger than what arrives between two polls will do.
 READ_CHUNK = 4096
+
+
+try:  # pyserial's port class for devices and ptys (none on Windows: its own write is used)
+    from serial.serialposix import Serial as _PosixSerial
+    _POSIX_PORTS: tuple[type, ...] = (_PosixSerial,)
+except ImportError:  # pragma: no cover - not a posix system
+    _POSIX_PORTS = ()
 
 
 class TransportClosedError(QuadstackError, OSError):
@@ -49,12 +58,18 @@ class SerialTransport:
         self.url = url
         self.short_writes = 0
         self._torn = False
+        # a device or pty (pyserial's posix port, opened O_NONBLOCK): written with one
+        # os.write that takes what fits; pyserial's own write spins on a full buffer until its
+        # timeout, which would stall the control loop
+        self._fd = port.fileno() if isinstance(port, _POSIX_PORTS) else None
 
     def write(self, data: bytes) -> int:
         """Queue ``data`` for the peer; returns how many of its bytes the port took."""
         # the last write was cut short and left a frame without its 0x00: close it first, or
         # the receiver would run it into this one and lose both (an empty frame is ignored)
         prefix = b"\x00" if self._torn else b""
+        if self._fd is not None:
+            return self._write_fd(prefix, bytes(data))
         try:
             written = self._port.write(prefix + bytes(data))
         except serial.SerialTimeoutException:
@@ -70,6 +85,20 @@ class SerialTransport:
             self.short_writes += 1
         return max(0, written - len(prefix))
 
+    def _write_fd(self, prefix: bytes, data: bytes) -> int:
+        total = len(prefix) + len(data)
+        try:
+            written = os.write(self._fd, prefix + data)
+        except (BlockingIOError, InterruptedError):
+            written = 0
+        except OSError as exc:
+            raise TransportClosedError(f"{self.url}: write failed ({_reason(exc)})") from None
+        # nothing written leaves no torn frame; a part of one must be closed by the next write
+        self._torn = 0 < written < total
+        if written < total:
+            self.short_writes += 1
+        return max(0, written - len(prefix))
+
     def read_available(self) -> bytes:
         """Every byte that has arrived, possibly none; never blocks."""
         try:
@@ -77,6 +106,15 @@ class SerialTransport:
         except (serial.SerialException, OSError) as exc:
             raise TransportClosedError(f"{self.url}: peer closed the port "
                                        f"({_reason(exc)})") from None
+
+    def fileno(self) -> int | None:
+        """A descriptor that is readable when bytes arrive (None for ``loop://`` and other
+        ports without one): the real-time loop sleeps on it instead of polling blind."""
+        try:
+            fd = self._port.fileno()
+        except (AttributeError, OSError, ValueError, serial.SerialException):
+            return None
+        return fd if isinstance(fd, int) and fd >= 0 else None
 
     def close(self) -> None:
         try:

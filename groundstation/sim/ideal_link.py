@@ -1,131 +1,152 @@
 """The ideal link: state and PWM bytes cross between drone and ground station at once, lossless.
 
 Even here only bytes cross: the drone side encodes its state with the wire codec, the ground
-station decodes it, and the PWM answer comes back as an encoded ACK payload.  What is ideal is the
-channel (no delay, no loss, no serial hop), so controller problems show up apart from link ones.
+station's :class:`IdealLink` decodes it, and the PWM answer comes back as an encoded ACK payload
+that the drone side decodes.  What is ideal is the channel (no delay, no loss, no serial hop, no
+failsafe), so controller problems show up apart from link ones.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import replace
+from collections import deque
+from dataclasses import dataclass
+from typing import ClassVar
 
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
-from protocol.pwm import decode_pwm
-from protocol.serial_frame import FRAME_PWM, FRAME_STATE, SerialFramer
-from protocol.state_packets import StateSample, encode_state, sample_from_values
+from protocol.errors import DecodeError
+from protocol.pwm import PwmCommand, decode_pwm, encode_pwm
+from protocol.state_packets import StateSample, decode_state, encode_state, sample_from_values
+from protocol.wire_format import WireFormat
 
-#: The ground station's side of the ideal link: (l, q, now_us) -> PWM payload bytes or None.
-GroundHandler = Callable[[bytes, bytes, int], bytes | None]
+from ..events import PeerSeen
+from ..links.base import LinkHealth, LinkListener, LinkStatus, NullListener
+
+RATE_WINDOW_US = 1_000_000
 
 
-def sample_from_truth(plant: Plant, seq: int, t_us: int) -> StateSample:
+def sample_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) -> StateSample:
     """The drone's report when its state source is the plant itself (no sensors).
 
     Honestly named: this is what a perfect estimator would report, quantised only by the wire.
     """
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
     return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
-                               plant.params.battery_v, True, False, True, True))
+                               plant.params.battery_v, armed, False, True, True))
 
 
-class IdealLinkVehicle:
-    """Samples the plant every MCU cycle, sends L/Q bytes, applies the PWM bytes it gets back.
+@dataclass(frozen=True)
+class IdealLinkHealth(LinkHealth):
+    kind: ClassVar[str] = "ideal"
 
-    Parameters
-    ----------
-    scheduler : Scheduler
-    plant : Plant
-    ground : GroundHandler
-    fmt : str
-        State/PWM wire format, ``"binary"`` or ``"ascii"``.
+
+class IdealVehicle:
+    """The drone's side: samples the plant every MCU cycle, sends its L/Q bytes, applies the
+    PWM bytes it gets back.
+
+    Arms on 'arm', cuts the motors on 'disarm' and 'kill' (``armed`` is where it starts).
+    Exposes ``plant`` and ``esc_pwm_us`` as the emulated vehicle does; it reports the plant's
+    truth itself, so it has no state source (no estimator to compare with the truth).
     """
 
-    def __init__(self, scheduler: Scheduler, plant: Plant, ground: GroundHandler, *,
-                 fmt: str = "binary"):
+    state_source = None
+
+    def __init__(self, scheduler: Scheduler, plant: Plant, link: IdealLink, *,
+                 armed: bool = False):
         self.plant = plant
-        self.ground = ground
-        self.fmt = fmt
+        self.link = link
+        self.armed = armed
         self.seq = 0
-        self.sent = self.acked = 0
-        self.last_pwm_us: tuple[int, ...] = tuple(plant.actuation.motors_off_pwm())
+        self.esc_pwm_us: tuple[int, ...] | None = None
+        self._off = tuple(plant.actuation.motors_off_pwm().tolist())
+        link.vehicle = self
         scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
                         name="ideal-link-cycle")
 
     def _cycle(self, now_us: int) -> None:
-        l_pkt, q_pkt = encode_state(sample_from_truth(self.plant, self.seq, now_us), self.fmt)
-        self.sent += 2
-        payload = self.ground(l_pkt, q_pkt, now_us)
+        sample = sample_from_truth(self.plant, self.seq, now_us, armed=self.armed)
         self.seq += 1
-        if payload is None:
-            return
-        self.acked += 2
-        cmd = decode_pwm(payload, self.fmt)
-        self.last_pwm_us = cmd.pwm_us
-        self.plant.apply_pwm(cmd.pwm_us)
+        self.link.deliver(*encode_state(sample, self.link.fmt), now_us)
+
+    def apply(self, payload: bytes) -> None:
+        cmd = decode_pwm(payload, self.link.fmt.pwm_format)
+        if cmd.command == "arm":
+            self.armed = True
+        elif cmd.command in ("disarm", "kill"):
+            self.armed = False
+        self.esc_pwm_us = cmd.pwm_us if self.armed else self._off
+        self.plant.apply_pwm(self.esc_pwm_us)
 
 
-class _HostEnd:
-    """The laptop's end of the ideal serial link: bytes arrive the instant they are sent."""
+class IdealLink:
+    """The ground station's side of the ideal link, a :class:`VehicleLink`.
 
-    def __init__(self, scheduler: Scheduler, on_write: Callable[[bytes], None]):
-        self._inbox = bytearray()
-        self._on_write = on_write
-        self.arrival = scheduler.signal("ideal.host.arrival")
-
-    def deliver(self, data: bytes) -> None:
-        self._inbox += data
-        self.arrival.fire()
-
-    def read_available(self) -> bytes:
-        data, self._inbox = bytes(self._inbox), bytearray()
-        return data
-
-    def write(self, data: bytes) -> int:
-        self._on_write(bytes(data))
-        return len(data)
-
-
-class IdealSerialVehicle:
-    """The ideal link behind a serial-frame interface, for flights that need a SerialLink.
-
-    Each MCU cycle the drone's state goes out as an 'S' frame that lands at once; 'P' frames from
-    the laptop are applied the moment they are written.  Arms on 'arm', cuts the motors on
-    'disarm'/'kill'; no radio, no serial timing, no failsafe (that is what ``--link nrf24`` is
-    for).  Exposes the same ``host``/``plant``/``esc_pwm_us`` as the emulated vehicle.
+    Parameters
+    ----------
+    scheduler : Scheduler
+        Its :attr:`arrival` signal fires when the drone's bytes land.
+    fmt : WireFormat or str
     """
 
-    def __init__(self, scheduler: Scheduler, plant: Plant, *, fmt: str = "binary",
-                 armed: bool = False):
-        self.plant = plant
-        self.fmt = fmt
-        self.armed = armed
-        self.seq = 0
-        self.esc_pwm_us: tuple[int, ...] | None = None
-        self._framer = SerialFramer()
-        self.host = _HostEnd(scheduler, self._from_laptop)
-        self._off = tuple(plant.actuation.motors_off_pwm().tolist())
-        scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
-                        name="ideal-serial-cycle")
+    lost = False
 
-    def _cycle(self, now_us: int) -> None:
-        sample = sample_from_truth(self.plant, self.seq, now_us)
-        if not self.armed:
-            sample = replace(sample, armed=False)
-        l_pkt, q_pkt = encode_state(sample, self.fmt)
-        self.seq += 1
-        self.host.deliver(self._framer.encode(FRAME_STATE, l_pkt + q_pkt))
+    def __init__(self, scheduler: Scheduler, *, fmt: WireFormat | str = WireFormat.BINARY):
+        self.fmt = WireFormat(fmt)
+        self.arrival = scheduler.signal("ideal.arrival")
+        self.listener: LinkListener = NullListener()
+        self.vehicle: IdealVehicle | None = None
+        self.sent = self.states = self.bad_states = 0
+        self._inbox: deque[tuple[bytes, bytes]] = deque()
+        self._arrivals: deque[int] = deque()
+        self._peer_seen = False
 
-    def _from_laptop(self, data: bytes) -> None:
-        self._framer.feed(data)
-        while (frame := self._framer.next_frame()) is not None:
-            if frame.type != FRAME_PWM:
+    @property
+    def peer_seen(self) -> bool:
+        return self._peer_seen
+
+    def deliver(self, l_pkt: bytes, q_pkt: bytes, now_us: int) -> None:
+        """The drone's packets of one cycle land (called by the vehicle side)."""
+        self._inbox.append((l_pkt, q_pkt))
+        self.arrival.fire()
+
+    def poll(self, now_us: int) -> None:
+        inbox = self._inbox
+        while inbox:
+            l_pkt, q_pkt = inbox.popleft()
+            try:
+                sample = decode_state(l_pkt, q_pkt, self.fmt)
+            except DecodeError:
+                self.bad_states += 1
                 continue
-            cmd = decode_pwm(frame.payload, self.fmt)
-            if cmd.command == "arm":
-                self.armed = True
-            elif cmd.command in ("disarm", "kill"):
-                self.armed = False
-            self.esc_pwm_us = cmd.pwm_us if self.armed else self._off
-            self.plant.apply_pwm(self.esc_pwm_us)
+            self.states += 1
+            self._arrivals.append(now_us)
+            if not self._peer_seen:
+                self._peer_seen = True
+                self.listener.on_link_event(PeerSeen(now_us, "the embedded vehicle answers "
+                                                             "(ideal link)"))
+            self.listener.on_state(sample, now_us)
+
+    def send(self, command: PwmCommand, now_us: int) -> bool:
+        if not self.fmt.carries_command and command.command != "none":
+            command = PwmCommand(command.seq, command.pwm_us)
+        self.vehicle.apply(encode_pwm(command, self.fmt.pwm_format))
+        self.sent += 1
+        return True
+
+    def health(self, now_us: int) -> IdealLinkHealth:
+        arrivals = self._arrivals
+        while arrivals and arrivals[0] <= now_us - RATE_WINDOW_US:
+            arrivals.popleft()
+        sample = None if self.vehicle is None else self.vehicle.armed
+        return IdealLinkHealth(
+            t_us=now_us, status=LinkStatus.UP if self._peer_seen else LinkStatus.WAITING,
+            peer_seen=self._peer_seen, peer_format=self.fmt.value, states_received=self.states,
+            states_missed=0, duplicates=0, state_rate_hz=len(arrivals) / (RATE_WINDOW_US / 1e6),
+            loss_pct=0.0 if self.states else None, rtt_ms=None, sent=self.sent,
+            acked=self.sent, lost=0, crc_errors=0, resyncs=0,
+            drops={"bad_state": self.bad_states}, failsafe=False, failsafe_events=0,
+            failsafe_countdown_s=None, armed=sample, lost_events=0, recoveries=0,
+            last_error=None)
+
+    def close(self) -> None:
+        pass

@@ -1,6 +1,3 @@
-"""Flight records: MAVLink ``.tlog`` telemetry and a line log of the serial traffic."""
-
-from .tlog import TelemetryLogger, TlogWriter, read_tlog
-from .traffic_log import TrafficLog, parse_traffic_line
-
-__all__ = ["TelemetryLogger", "TlogWriter", "TrafficLog", "parse_traffic_line", "read_tlog"]
+"""Flight records: MAVLink ``.tlog`` telemetry (:mod:`.tlog`, written by :mod:`.recorder` from the
+session's events) and a line log of the serial traffic (:mod:`.traffic_log`, kept by the serial
+link).  Import the modules themselves: the tlog needs pymavlink, the traffic log does not."""

@@ -126,6 +126,12 @@ class TelemetryLogger:
             (now_us // 1000) & 0xFFFFFFFF, m.MAV_FRAME_LOCAL_NED, 0b100111111000,
             *map(float, pos_ned_m), 0, 0, 0, 0, 0, 0, float(yaw_rad), 0))
 
+    def value(self, now_us: int, name: str, value: float) -> None:
+        """A NAMED_VALUE_FLOAT (``name`` at most 10 characters): figures of the ground station
+        itself, which MAVExplorer plots beside the vehicle's."""
+        self._put(now_us, self.gcs, self.gcs.mav.named_value_float_encode(
+            (now_us // 1000) & 0xFFFFFFFF, name.encode("ascii")[:10], float(value)))
+
     def text(self, now_us: int, text: str, *, severity: int | None = None) -> None:
         """A STATUSTEXT (mode changes, LINK LOST, failsafe)."""
         m = self._mav

@@ -83,7 +83,8 @@ class TeleopPilot:
     config : TeleopConfig
     track : object, optional
         What R flies: anything with ``sample(t_s) -> FlatPoint`` and ``duration_s()``, flown
-        relative to the hover point (its ``sample(0)`` is put there).  The KTH ellipse by default.
+        relative to the hover point (its ``sample(0)`` is put there).  The KTH ellipse by
+        default (:attr:`track`).
 
     Attributes
     ----------
@@ -97,6 +98,9 @@ class TeleopPilot:
     timeline : list of (int, Mode, str)
         Mode changes: time (µs), new mode, and the key or event that caused it.
     last_sample : StateSample or None
+    on_mode : callable or None
+        Told of every mode change as ``on_mode(t_us, mode, cause, message)`` (the session
+        publishes it); ``message`` is the one-line news for a status bar.
     """
 
     def __init__(self, config: TeleopConfig | None = None, *, track=None):
@@ -110,7 +114,10 @@ class TeleopPilot:
         self.finished = False
         self.timeline: list[tuple[int, Mode, str]] = []
         self.last_sample: StateSample | None = None
-        self._track = track
+        self.on_mode = None
+        # built now, not at the first R: tabulating the ellipse takes ~0.1 s, a real-time
+        # loop's worth of missed cycles
+        self.track = track if track is not None else kth_ellipse()
         self._track_t0_us = 0
         self._track_origin = np.zeros(3)
         self._mode_since_us = 0
@@ -195,12 +202,6 @@ class TeleopPilot:
             return self.mode is Mode.LANDED and waited >= DISARM_WAIT_US
         return True
 
-    @property
-    def track(self):
-        if self._track is None:
-            self._track = kth_ellipse()
-        return self._track
-
     # ------------------------------------------------------------------ internals
 
     def _observe(self, now_us: int, sample: StateSample) -> None:
@@ -271,13 +272,17 @@ class TeleopPilot:
             target = RESUME_MODE.get(self._interrupted, Mode.HOVER)
             if self.quit_requested and target in AIRBORNE:
                 target = Mode.LANDING
-        self._enter(target, what, now_us, cause)
+        entered = self._enter(target, what, now_us, cause)
         if what is Event.ARM_TIMEOUT:
             self.last_message = (f"the drone did not report armed within "
                                  f"{self.config.arm_timeout_s:g} s")
+        if entered and self.on_mode is not None:
+            self.on_mode(now_us, target, cause, self.last_message)
         return target
 
-    def _enter(self, new: Mode, what, now_us: int, cause: str) -> None:
+    def _enter(self, new: Mode, what, now_us: int, cause: str) -> bool:
+        """Enter ``new`` (or re-enter it, for a key that restarts it); True if the mode
+        changed."""
         old = self.mode
         if new is Mode.LINK_LOST:
             self._interrupted = old
@@ -298,11 +303,13 @@ class TeleopPilot:
         elif new is Mode.TRACK:
             self._track_t0_us = now_us
             self._track_origin = self.shaper.pos_ned_m.copy()
-        if new is not old:
-            self._mode_since_us = now_us
-            self.mode = new
-            self.timeline.append((now_us, new, cause))
-            self.last_message = _ENTRY_MESSAGE[new]
+        if new is old:
+            return False
+        self._mode_since_us = now_us
+        self.mode = new
+        self.timeline.append((now_us, new, cause))
+        self.last_message = _ENTRY_MESSAGE[new]
+        return True
 
     def _start_takeoff(self, now_us: int) -> None:
         s = self.last_sample

@@ -7,15 +7,16 @@ each press steps the reference, a held key (terminal autorepeat) ramps it.  Esc 
 ends when landed; a second Esc, or Ctrl+C, kills the motors and ends at once.  F9 is a debug key
 that cuts the link at the laptop (see :class:`~groundstation.tui.backend.LinkCut`).
 
-A backend is anything with ``press(key) -> KeyResult``, ``snapshot() -> FlightSnapshot``,
-``quit_now(reason)`` and ``set_link_cut(bool)``: the real-time
-:class:`~groundstation.tui.backend.RealtimeBackend`, or a test's backend on a simulated clock.
+A backend is anything with ``press(key)``, ``snapshot() -> FlightSnapshot``,
+``quit_now(reason)``, ``set_link_cut(bool)`` and ``attach(loop, on_update)``: the flight core
+process (:class:`~groundstation.tui.backend.CoreBackend`, which reads its messages on the app's
+event loop and asks for a redraw when events arrive), or a test's backend on a simulated clock.
+The status line comes from the snapshot, so a key's answer shows as soon as the flight has it.
 """
 
 from __future__ import annotations
 
 import asyncio
-import gc
 import signal
 
 from textual.app import App, ComposeResult
@@ -34,10 +35,9 @@ from .panels import (
     render_motors,
     render_position,
     render_status,
-    status_text,
     track_panel_render,
 )
-from .snapshot import FlightSnapshot, status_for
+from .snapshot import FlightSnapshot
 
 #: Panel refresh rate: 10 Hz costs a fraction of a core and reads smoothly (FIELD-NOTES: keep
 #: 10-20 Hz).
@@ -130,13 +130,11 @@ class GroundStationApp(App):
         self._panels = list(self.query(Panel))
         if self.refresh_hz:
             self.set_interval(1.0 / self.refresh_hz, self.refresh_panels)
+        loop = asyncio.get_running_loop()
+        self.backend.attach(loop, self.refresh_panels)
         if self.handle_signals:
-            loop = asyncio.get_running_loop()
             for sig in (signal.SIGHUP, signal.SIGTERM, signal.SIGINT):
                 loop.add_signal_handler(sig, self._on_signal, sig)
-            # the screen's widgets live as long as the app: out of the collector's way too
-            # (see groundstation.tui.launch.quiet_gc)
-            self.call_after_refresh(gc.freeze)
         self.refresh_panels()
 
     # ------------------------------------------------------------------ drawing
@@ -160,10 +158,10 @@ class GroundStationApp(App):
         if key == "esc" and self._esc_pressed:
             self.action_quit_now("Esc twice")
             return
-        result = self.backend.press(key)
+        self.backend.press(key)
         if key == "esc":
             self._esc_pressed = True
-        self._status.update(status_text(*status_for(result)))
+        self.refresh_panels()
 
     def action_quit_now(self, reason: str = "quit now") -> None:
         """Kill the motors (if they may be running) and end: the backend finishes the cut."""

@@ -1,11 +1,10 @@
-"""What the screen shows, as one immutable snapshot of a flight session.
+"""What the screen shows: the flight's status now plus the history the screen keeps.
 
-The session lives in the control thread; the UI never touches it.  A backend builds a
-:class:`FlightSnapshot` (under its lock) with :func:`take_snapshot` and hands it over; every
-field is an immutable value, so the UI may read it at leisure while the next cycle runs.
-
-:class:`FlightWatch` is the part of a snapshot that needs history: the event log (mode changes,
-refusals, link events) and the top-down track, both updated after each poll.
+:class:`FlightView` lives on the screen's side.  It is a listener of the session's events (passed
+over from the flight core process, or subscribed directly in a test) and builds the event log
+and the status line from them; from each :class:`~groundstation.tui.status.FlightStatus` it
+samples the top-down track.  :meth:`FlightView.snapshot` combines the newest status with that
+history into the immutable :class:`FlightSnapshot` the panels draw.
 """
 
 from __future__ import annotations
@@ -15,37 +14,37 @@ from dataclasses import dataclass
 
 from protocol.state_packets import StateSample
 
-from ..links.health import LinkHealth
+from ..events import (
+    FailsafeReported,
+    FlightEnded,
+    FlightEvent,
+    KeyPressed,
+    LinkBack,
+    LinkLost,
+    LoopReport,
+    ModeChanged,
+    Notice,
+    PeerSeen,
+)
+from ..links.base import LinkHealth
 from ..teleop.modes import AIRBORNE, Mode
+from .status import FlightStatus, ReferenceView
 
-#: Track points kept (at TRACK_PERIOD_US: two minutes).
+#: Track points kept (at TRACK_PERIOD_S: two minutes).
 TRACK_POINTS = 1200
-TRACK_PERIOD_US = 100_000
+TRACK_PERIOD_S = 0.1
 EVENTS_KEPT = 200
+QUIT_HINT = " (Esc again or Ctrl+C: kill the motors and stop now)"
 
 
 @dataclass(frozen=True)
-class FlightEvent:
+class LogLine:
     """One line of the event log: ``kind`` is mode, refused, key, link, failsafe or debug."""
 
     index: int
     t_s: float
     kind: str
     text: str
-
-
-@dataclass(frozen=True)
-class Reference:
-    """The pilot's reference now: position (NED, m), velocity (NED, m/s), yaw (rad), and the
-    stepped targets (body u, v in m/s, height above ground and heading)."""
-
-    pos_ned_m: tuple[float, float, float] | None
-    vel_ned_m_s: tuple[float, float, float] | None
-    yaw_rad: float | None
-    u_target_m_s: float
-    v_target_m_s: float
-    alt_target_m: float
-    yaw_target_rad: float
 
 
 @dataclass(frozen=True)
@@ -60,105 +59,16 @@ class FlightSnapshot:
     done: bool
     end_reason: str | None
     sample: StateSample | None
-    reference: Reference
+    reference: ReferenceView
     ground_z_m: float
     pwm_us: tuple[int, ...]
     pwm_range_us: tuple[int, int]
     health: LinkHealth
     link_cut: bool
-    events: tuple[FlightEvent, ...]
+    events: tuple[LogLine, ...]
     track_est: tuple[tuple[float, float], ...]
     track_ref: tuple[tuple[float, float], ...]
     timing: dict | None = None
-
-
-class FlightWatch:
-    """Event log and track history of a session (update after every poll and key press)."""
-
-    def __init__(self):
-        self.events: deque[FlightEvent] = deque(maxlen=EVENTS_KEPT)
-        self.track_est: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
-        self.track_ref: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
-        self._count = 0
-        self._timeline_seen = 0
-        self._keys_seen = 0
-        self._lost = False
-        self._lost_since_us: int | None = None
-        self._failsafe_events = 0
-        self._peer_seen = False
-        self._crc_reported = 0
-        self._next_track_us: int | None = None
-        self.status: tuple[str | None, str] = (None, "info")
-        self._message_seen: str | None = None
-
-    def on_key(self, result, pilot) -> None:
-        """A key press's answer becomes the status line (refusals say why)."""
-        self.status = status_for(result)
-        self._message_seen = pilot.last_message
-
-    def add(self, t_s: float, kind: str, text: str) -> None:
-        self._count += 1
-        self.events.append(FlightEvent(self._count, round(t_s, 3), kind, text))
-
-    def update(self, session, now_us: int) -> None:
-        """Pick up what changed in ``session`` up to ``now_us``."""
-        start_us = session.start_us if session.start_us is not None else now_us
-
-        def t_s(t_us: int) -> float:
-            return (t_us - start_us) / 1e6
-
-        pilot = session.pilot
-        self._link(session, now_us, t_s)  # first: a link coming up precedes what it enables
-        if pilot.last_message is not self._message_seen:
-            # the pilot said something of its own (a mode entered on an event)
-            self._message_seen = pilot.last_message
-            self.status = (pilot.last_message, "info")
-        for t_us, mode, cause in pilot.timeline[self._timeline_seen:]:
-            self.add(t_s(t_us), "mode", f"{mode.value} ({cause})")
-        self._timeline_seen = len(pilot.timeline)
-        for t_us, result in session.keys[self._keys_seen:]:
-            if result.status == "refused":
-                self.add(t_s(t_us), "refused", f"{result.key}: {result.message}")
-            elif result.status == "confirm":
-                self.add(t_s(t_us), "key", result.message)
-        self._keys_seen = len(session.keys)
-        self._track(session, now_us)
-
-    def _link(self, session, now_us: int, t_s) -> None:
-        link, est = session.link, session.link.health_estimator
-        if not self._peer_seen and link.peer_seen:
-            self._peer_seen = True
-            self.add(t_s(now_us), "link", "link up: the ground MCU answers")
-        if link.lost != self._lost:
-            self._lost = link.lost
-            if link.lost:
-                self._lost_since_us = now_us
-                self.add(t_s(now_us), "link", "LINK LOST: no state from the drone")
-            else:
-                gap = "" if self._lost_since_us is None else \
-                    f" after {(now_us - self._lost_since_us) / 1e6:.1f} s"
-                self.add(t_s(now_us), "link", f"link back{gap}")
-        if est.failsafe_events != self._failsafe_events:
-            self._failsafe_events = est.failsafe_events
-            self.add(t_s(now_us), "failsafe", "drone in failsafe: motors off")
-        crc = link.framer.stats["crc"]
-        if crc != self._crc_reported:
-            self._crc_reported = crc
-            self.add(t_s(now_us), "link", f"serial CRC errors: {crc}")
-
-    def _track(self, session, now_us: int) -> None:
-        if self._next_track_us is not None and now_us < self._next_track_us:
-            return
-        self._next_track_us = now_us + TRACK_PERIOD_US
-        sample = session.autopilot.last_sample
-        if sample is not None and sample.x_m is not None and sample.y_m is not None:
-            self.track_est.append((sample.x_m, sample.y_m))
-        ref = session.pilot.reference
-        if ref is not None:
-            self.track_ref.append((float(ref.pos_ned_m[0]), float(ref.pos_ned_m[1])))
-
-
-QUIT_HINT = " (Esc again or Ctrl+C: kill the motors and stop now)"
 
 
 def status_for(result) -> tuple[str, str]:
@@ -169,28 +79,96 @@ def status_for(result) -> tuple[str, str]:
     return message, result.status
 
 
-def take_snapshot(session, watch: FlightWatch, now_us: int, *, link_cut: bool = False,
-                  status: tuple[str | None, str] | None = None,
-                  timing: dict | None = None) -> FlightSnapshot:
-    """The snapshot of ``session`` at ``now_us`` (call with the session's lock held)."""
-    pilot, loop = session.pilot, session.autopilot.loop
-    start_us = session.start_us if session.start_us is not None else now_us
-    sh, cfg = pilot.shaper, pilot.config
-    ref = pilot.reference
-    reference = Reference(
-        pos_ned_m=None if ref is None else tuple(float(v) for v in ref.pos_ned_m),
-        vel_ned_m_s=None if ref is None else tuple(float(v) for v in ref.vel_ned_m_s),
-        yaw_rad=None if ref is None else float(ref.yaw_rad),
-        u_target_m_s=sh.u_m_s, v_target_m_s=sh.v_m_s,
-        alt_target_m=cfg.ground_z_m - sh.z_target_m, yaw_target_rad=sh.yaw_target_rad)
-    message, kind = status if status is not None else watch.status
-    act = loop.controller.actuation
-    lo, hi = int(act.pwm_min_us), int(act.pwm_max_us)
-    return FlightSnapshot(
-        t_s=(now_us - start_us) / 1e6, mode=pilot.mode, status=message, status_kind=kind,
-        quit_requested=pilot.quit_requested, done=session.done, end_reason=session.end_reason,
-        sample=session.autopilot.last_sample, reference=reference, ground_z_m=cfg.ground_z_m,
-        pwm_us=tuple(int(p) for p in loop.last_pwm_us), pwm_range_us=(lo, hi),
-        health=session.health(now_us), link_cut=link_cut, events=tuple(watch.events),
-        track_est=tuple(watch.track_est), track_ref=tuple(watch.track_ref), timing=timing)
+class FlightView:
+    """Event log, status line, track and loop timing of a flight, from its events and
+    statuses (see the module docstring)."""
 
+    def __init__(self):
+        self.lines: deque[LogLine] = deque(maxlen=EVENTS_KEPT)
+        self.track_est: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
+        self.track_ref: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
+        self.status: tuple[str | None, str] = (None, "info")
+        self.timing: dict | None = None
+        self.ended: FlightEnded | None = None
+        self.start_us: int | None = None
+        self._count = 0
+        self._next_track_s: float | None = None
+        self._handlers = {
+            PeerSeen: self._peer, LinkLost: self._lost, LinkBack: self._back,
+            FailsafeReported: self._failsafe, Notice: self._notice, ModeChanged: self._mode,
+            KeyPressed: self._key, LoopReport: self._loop, FlightEnded: self._end,
+        }
+
+    # ------------------------------------------------------------------ inputs
+
+    def __call__(self, event: FlightEvent) -> None:
+        """A session event (the view is a session listener)."""
+        handler = self._handlers.get(type(event))
+        if handler is not None:
+            handler(event)
+
+    def observe(self, status: FlightStatus) -> None:
+        """A new status: sample the track (every :data:`TRACK_PERIOD_S` of flight time); the
+        log's times count from the session's start it gives."""
+        self.start_us = status.start_us
+        if self._next_track_s is not None and status.t_s < self._next_track_s:
+            return
+        self._next_track_s = status.t_s + TRACK_PERIOD_S
+        s = status.sample
+        if s is not None and s.x_m is not None and s.y_m is not None:
+            self.track_est.append((s.x_m, s.y_m))
+        pos = status.reference.pos_ned_m
+        if pos is not None:
+            self.track_ref.append((pos[0], pos[1]))
+
+    def snapshot(self, status: FlightStatus) -> FlightSnapshot:
+        message, kind = self.status
+        return FlightSnapshot(
+            t_s=status.t_s, mode=status.mode, status=message, status_kind=kind,
+            quit_requested=status.quit_requested, done=status.done,
+            end_reason=status.end_reason, sample=status.sample, reference=status.reference,
+            ground_z_m=status.ground_z_m, pwm_us=status.pwm_us,
+            pwm_range_us=status.pwm_range_us, health=status.health,
+            link_cut=status.link_cut, events=tuple(self.lines),
+            track_est=tuple(self.track_est), track_ref=tuple(self.track_ref),
+            timing=self.timing)
+
+    def add(self, t_us: int, kind: str, text: str) -> None:
+        self._count += 1
+        start = self.start_us if self.start_us is not None else t_us
+        self.lines.append(LogLine(self._count, round((t_us - start) / 1e6, 3), kind, text))
+
+    # ------------------------------------------------------------------ events
+
+    def _peer(self, e: PeerSeen) -> None:
+        self.add(e.t_us, "link", f"link up: {e.text}")
+
+    def _lost(self, e: LinkLost) -> None:
+        self.add(e.t_us, "link", "LINK LOST: no state from the drone")
+
+    def _back(self, e: LinkBack) -> None:
+        self.add(e.t_us, "link", f"link back after {e.lost_s:.1f} s")
+
+    def _failsafe(self, e: FailsafeReported) -> None:
+        self.add(e.t_us, "failsafe", "drone in failsafe: motors off")
+
+    def _notice(self, e: Notice) -> None:
+        self.add(e.t_us, e.source, e.text)
+
+    def _mode(self, e: ModeChanged) -> None:
+        self.add(e.t_us, "mode", f"{e.mode.value} ({e.cause})")
+        self.status = (e.message, "info")  # a key's own answer, published next, wins
+
+    def _key(self, e: KeyPressed) -> None:
+        r = e.result
+        if r.status == "refused":
+            self.add(e.t_us, "refused", f"{r.key}: {r.message}")
+        elif r.status == "confirm":
+            self.add(e.t_us, "key", r.message)
+        self.status = status_for(r)
+
+    def _loop(self, e: LoopReport) -> None:
+        self.timing = e.summary
+
+    def _end(self, e: FlightEnded) -> None:
+        self.ended = e

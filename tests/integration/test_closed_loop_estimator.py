@@ -71,30 +71,15 @@ def test_estimators_need_the_nrf24_link():
 
 
 def test_from_the_ground_it_arms_at_the_first_fix_takes_off_hovers_and_lands_on_the_estimate():
-    from firmware_sim.scheduler import Scheduler
-    from firmware_sim.vehicle import ArduinoVehicle
-    from groundstation.control.lqr import design_lqr
-    from groundstation.control.predictor import StatePredictor, ack_payload_delay_s
-    from groundstation.session import build_session
-    from groundstation.sim.rig import SerialRig
+    from groundstation.flight import FlightSpec, build_flight
+    from groundstation.links.registry import SimVehicle
     from groundstation.teleop.script import parse_key_script
 
-    sched = Scheduler()
-    vehicle = ArduinoVehicle(sched, KTH, estimator="kf", seed=3)
-    design = design_lqr(KTH)
-    predictor = StatePredictor(design.model, ack_payload_delay_s(KTH, "binary", "1M"))
-    made = {}
-
-    def make(transport):
-        made["s"] = build_session(transport, KTH, script=parse_key_script("t,space*5,h,l"),
-                                  design=design, predictor=predictor)
-        return made["s"]
-
-    SerialRig(sched, vehicle, make)
-    session = made["s"]
-    while not session.done and sched.now_us() < 40_000_000:
-        sched.run_until(sched.now_us() + 50_000)
-    r = session.result()
+    flight = build_flight(FlightSpec(url="embedded:nrf24", sim=SimVehicle(estimator="kf", seed=3),
+                                     script=parse_key_script("t,space*5,h,l")))
+    flight.run(limit_s=40.0)
+    r = flight.result()
+    vehicle = flight.opened.vehicle
     drone = vehicle.stats()["drone"]
     assert r["final_mode"] == "LANDED"
     assert drone["arm_refused"] > 0 and drone["armed_at_s"][0] >= 1.1   # no fix, no arming

@@ -4,7 +4,7 @@ steps within the rotor limits, the ellipse, determinism, and the ascii format.""
 import numpy as np
 import pytest
 
-from groundstation.sim.runner import Flight, SimOptions, run_scenario
+from groundstation.sim.runner import ScenarioRun, SimOptions, run_scenario
 from groundstation.sim.scenarios import build_scenario
 from protocol.preset import load_preset
 
@@ -22,13 +22,13 @@ def test_hover_recovers_from_half_a_metre_and_ten_degrees_within_five_seconds(na
 def test_two_metre_steps_stay_inside_the_rotor_limits(axis):
     params = load_preset("kth")
     scenario = build_scenario("step", params, step_axis=axis, duration_s=8.0)
-    flight = Flight(params, scenario, SimOptions("step", step_axis=axis))
+    flight = ScenarioRun(params, scenario, SimOptions("step", step_axis=axis))
     rec = flight.run().arrays()
     omega = rec["cmd"]
     top = params.motors.omega_max_rad_s
     assert omega.min() >= 0.0 and omega.max() <= top + 1e-9
     assert rec["pwm"].min() >= 1000 and rec["pwm"].max() <= 2000
-    summary = flight.recorder.summary(target_ned_m=scenario.target_ned_m,
+    summary = flight.metrics.summary(target_ned_m=scenario.target_ned_m,
                                       settle_from_s=scenario.settle_from_s,
                                       step_axis=scenario.step_axis, step_m=scenario.step_m)
     assert summary["final_pos_err_m"] < 0.05

@@ -1,8 +1,9 @@
 """Quitting the TUI as a person would, in a real terminal (a pty): Esc, Ctrl+C, a closed terminal.
 
 ``quadgs fly`` runs as the session leader of a pseudo-terminal, exactly as in a terminal
-window; keys are bytes written to the terminal, and closing it sends SIGHUP.  Each way out must
-leave no quadsim child behind and a complete log.  Real time: about ten seconds each.
+window; keys are bytes written to the terminal, and closing it sends SIGHUP.  quadgs draws; its
+child, the flight core, flies; the core's child is quadsim.  Each way out must leave neither the
+core nor quadsim behind, and a complete log.  Real time: about ten seconds each.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.telemetry import read_tlog
+from groundstation.telemetry.tlog import read_tlog
 
 REPO = Path(__file__).resolve().parents[2]
 QUADGS = Path(sys.executable).parent / "quadgs"
@@ -110,12 +111,14 @@ def alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("how", ["esc", "ctrl_c", "hangup"])
-def test_quitting_leaves_no_child_and_a_complete_log(tmp_path, how):
+def test_quitting_leaves_no_process_and_a_complete_log(tmp_path, how):
     tlog = tmp_path / "f.tlog"
     term = Terminal([str(QUADGS), "fly", "--log", str(tlog)])
     try:
-        wait_until(lambda: children_of(term.pid), 60, "quadsim child")
-        (sim_pid,) = children_of(term.pid)
+        wait_until(lambda: children_of(term.pid), 60, "flight core")
+        (core_pid,) = children_of(term.pid)
+        wait_until(lambda: children_of(core_pid), 60, "quadsim child of the core")
+        (sim_pid,) = children_of(core_pid)
         # (generous: a cold numba cache compiles the plant first)
         wait_until(lambda: tlog.exists() and tlog.stat().st_size > 2000, 60, "telemetry")
         term.send(b"t")
@@ -132,6 +135,7 @@ def test_quitting_leaves_no_child_and_a_complete_log(tmp_path, how):
     finally:
         term.close()
     assert code == 0
+    assert not alive(core_pid), "the flight core outlived quadgs"
     assert not alive(sim_pid), "the quadsim child outlived quadgs"
     log = texts(tlog)                             # whole records to the last one
     assert log[-1] == {"esc": "end: quit, LANDED", "ctrl_c": "end: Ctrl+C, KILL",
@@ -144,3 +148,4 @@ def test_quitting_leaves_no_child_and_a_complete_log(tmp_path, how):
     assert sum(len(m.get_msgbuf()) + 8 for _, m in read_tlog(tlog)) == len(data)
     summary = (tmp_path / "f.quadsim.log").read_text()
     assert "armed False" in summary
+    assert (tmp_path / "f.core.log").read_text() == ""     # the core ended without a traceback

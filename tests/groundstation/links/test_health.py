@@ -1,25 +1,17 @@
-"""The link-health definitions (groundstation.links.health docstring) on scripted byte streams."""
+"""The serial link's health definitions (groundstation.links.serial_health docstring) on
+scripted byte streams."""
 
-from groundstation.links.health import LinkHealthEstimator
+from groundstation.links.serial_health import SerialHealthEstimator
 from groundstation.links.serial_link import SerialLink
-from protocol.pwm import PwmCommand, encode_pwm
 from protocol.serial_frame import FRAME_TELEMETRY, SerialFramer
 from protocol.serial_messages import LinkTelemetry
-from tests.groundstation.fake_peer import HostEnd, MemoryLine, state_frame, state_sample
-
-
-class ScriptedAnswers:
-    """Answers states by a rule: which seqs to answer, and with what command."""
-
-    def __init__(self, skip=(), command=lambda seq: "none"):
-        self.skip = set(skip)
-        self.command = command
-
-    def __call__(self, l_pkt, q_pkt, now_us):
-        seq = l_pkt[1]
-        if seq in self.skip:
-            return None
-        return encode_pwm(PwmCommand(seq=seq, pwm_us=(1000,) * 4, command=self.command(seq)))
+from tests.groundstation.fake_peer import (
+    Answerer,
+    HostEnd,
+    MemoryLine,
+    state_frame,
+    state_sample,
+)
 
 
 def feed(link, rx, samples, t0_us=0, period_us=10_000):
@@ -33,11 +25,12 @@ def feed(link, rx, samples, t0_us=0, period_us=10_000):
 
 def new_link(answers, fmt="binary", **kw):
     rx, tx = MemoryLine(), MemoryLine()
-    return SerialLink(HostEnd(rx, tx), answers, fmt=fmt, **kw), rx, tx
+    link = answers.attach(SerialLink(HostEnd(rx, tx), fmt=fmt, **kw))
+    return link, rx, tx
 
 
 def test_state_rate_and_loss_from_seq_gaps():
-    link, rx, _ = new_link(ScriptedAnswers())
+    link, rx, _ = new_link(Answerer())
     seqs = [k for k in range(200) if k % 10 != 3]  # every 10th cycle missing
     t = 0
     for k in seqs:
@@ -52,7 +45,7 @@ def test_state_rate_and_loss_from_seq_gaps():
 
 
 def test_a_repeated_seq_is_a_duplicate_not_loss_and_long_gaps_use_t_ms():
-    link, rx, _ = new_link(ScriptedAnswers())
+    link, rx, _ = new_link(Answerer())
     t = feed(link, rx, [state_sample(seq=k, t_ms=10 * k) for k in range(50)])
     rx.write(state_frame(state_sample(seq=49, t_ms=490)))
     link.poll(t)
@@ -64,7 +57,7 @@ def test_a_repeated_seq_is_a_duplicate_not_loss_and_long_gaps_use_t_ms():
 
 
 def test_ascii_gives_rate_but_no_loss_figure():
-    link, rx, _ = new_link(ScriptedAnswers(), fmt="ascii", expected_rate_hz=100.0)
+    link, rx, _ = new_link(Answerer(), fmt="ascii", expected_rate_hz=100.0)
     t = 0
     for k in range(200):
         if k % 4:
@@ -77,7 +70,7 @@ def test_ascii_gives_rate_but_no_loss_figure():
 
 
 def test_ack_age_is_one_cycle_when_every_state_is_answered_and_grows_per_skipped_state():
-    link, rx, _ = new_link(ScriptedAnswers(skip={5, 6, 7}))
+    link, rx, _ = new_link(Answerer(skip={5, 6, 7}))
     feed(link, rx, [state_sample(seq=k, t_ms=10 * k) for k in range(5)])
     assert link.health(0).ack_age_ms == 10.0
     feed(link, rx, [state_sample(seq=k, t_ms=10 * k) for k in range(5, 9)], t0_us=50_000)
@@ -86,7 +79,7 @@ def test_ack_age_is_one_cycle_when_every_state_is_answered_and_grows_per_skipped
 
 
 def test_ack_age_in_ascii_uses_laptop_arrival_times():
-    link, rx, _ = new_link(ScriptedAnswers(), fmt="ascii")
+    link, rx, _ = new_link(Answerer(), fmt="ascii")
     rx.write(state_frame(state_sample(), "ascii"))
     link.poll(0)
     rx.write(state_frame(state_sample(), "ascii"))
@@ -96,7 +89,7 @@ def test_ack_age_in_ascii_uses_laptop_arrival_times():
 
 def test_round_trip_is_first_arm_write_to_first_state_showing_armed():
     # states every 10 ms; the laptop asks to arm from seq 3 on; the drone shows armed at seq 7
-    link, rx, _ = new_link(ScriptedAnswers(command=lambda seq: "arm" if seq >= 3 else "none"))
+    link, rx, _ = new_link(Answerer(command=lambda seq: "arm" if seq >= 3 else "none"))
     samples = [state_sample(seq=k, t_ms=10 * k, armed=k >= 7) for k in range(10)]
     feed(link, rx, samples)
     h = link.health(100_000)
@@ -105,13 +98,13 @@ def test_round_trip_is_first_arm_write_to_first_state_showing_armed():
 
 
 def test_no_round_trip_for_a_command_the_drone_already_shows():
-    link, rx, _ = new_link(ScriptedAnswers(command=lambda seq: "arm"))
+    link, rx, _ = new_link(Answerer(command=lambda seq: "arm"))
     feed(link, rx, [state_sample(seq=k, t_ms=10 * k, armed=True) for k in range(5)])
     assert link.health(50_000).rtt_ms is None
 
 
 def test_failsafe_countdown_state_and_events():
-    link, rx, _ = new_link(ScriptedAnswers())
+    link, rx, _ = new_link(Answerer())
     t = feed(link, rx, [state_sample(seq=k, t_ms=10 * k) for k in range(3)])
     last_write = t - 10_000
     assert link.health(last_write + 200_000).failsafe_countdown_s == 0.3
@@ -125,7 +118,7 @@ def test_failsafe_countdown_state_and_events():
 
 
 def test_ascii_failsafe_events_are_inferred_from_silence_after_pwm():
-    est = LinkHealthEstimator("ascii", failsafe_timeout_s=0.5)
+    est = SerialHealthEstimator("ascii", failsafe_timeout_s=0.5)
     est.on_state(0)
     est.on_pwm_written(1_000)
     assert est.snapshot(400_000, {}).failsafe_events == 0
@@ -139,7 +132,7 @@ def test_ascii_failsafe_events_are_inferred_from_silence_after_pwm():
 
 
 def test_acked_and_lost_from_the_mcu_counters_ignore_payloads_still_in_flight():
-    link, rx, _ = new_link(ScriptedAnswers())
+    link, rx, _ = new_link(Answerer())
     t = feed(link, rx, [state_sample(seq=k, t_ms=10 * k) for k in range(100)])
     # the MCU saw 97 of our 100 payloads, 2 of them replaced before an ACK took them; the
     # 'T' arrives together with the last state, whose answer is still on its way
@@ -150,11 +143,11 @@ def test_acked_and_lost_from_the_mcu_counters_ignore_payloads_still_in_flight():
     h = link.health(t)
     assert h.sent == 101 and h.acked == 95 and h.lost == 5  # 100 written before the 'T'
     assert h.mcu_resyncs == 4 and h.mcu.ack_payloads_queued == 97
-    assert link.health(t).as_dict()["mcu"]["resyncs"] == 4
+    assert link.health(t).stats()["mcu"]["resyncs"] == 4
 
 
 def test_state_rate_in_the_first_second_uses_the_time_since_the_first_state():
-    est = LinkHealthEstimator("binary")
+    est = SerialHealthEstimator("binary")
     for k in range(11):
         est.on_state(5_000_000 + 20_000 * k, seq=k, t_ms=20 * k)
     assert est.snapshot(5_200_000, {}).state_rate_hz == 50.0
@@ -163,7 +156,7 @@ def test_state_rate_in_the_first_second_uses_the_time_since_the_first_state():
 def test_round_trip_does_not_count_the_drones_wait_for_its_first_fix():
     # the drone refuses 'arm' until its estimator is ready (first GNSS fix): the laptop keeps
     # sending arm meanwhile, but the round trip starts at the first arm the drone could take
-    est = LinkHealthEstimator("binary")
+    est = SerialHealthEstimator("binary")
     for k in range(110):                       # 1.1 s of "not ready"
         est.on_state(k * 10_000, seq=k, t_ms=k * 10, armed=False, failsafe=False, ready=False)
         est.on_pwm_written(k * 10_000 + 5_000, "arm")

@@ -1,37 +1,35 @@
-"""SerialLink on scripted byte streams: one 'P' per 'S', counted drops, LINK LOST timing."""
+"""SerialLink on scripted byte streams: one 'P' per 'S', counted drops, LINK LOST timing,
+the link's events, and the wire format learnt from the peer or pinned."""
 
 import numpy as np
 import pytest
 
-from groundstation.links.serial_link import SerialLink
-from protocol.pwm import PwmCommand, decode_pwm, encode_pwm
+from groundstation.events import FailsafeReported, LinkBack, LinkLost, Notice, PeerSeen
+from groundstation.links.serial_link import PeerFormatError, SerialLink
+from protocol.pwm import decode_pwm
 from protocol.serial_frame import FRAME_ERROR, FRAME_HEARTBEAT, FRAME_PWM, SerialFramer
 from protocol.serial_messages import ErrorReport, Heartbeat
-from tests.groundstation.fake_peer import HostEnd, MemoryLine, state_frame, state_sample
+from tests.groundstation.fake_peer import (
+    Answerer,
+    HostEnd,
+    MemoryLine,
+    state_frame,
+    state_sample,
+)
 
 PERIOD_US = 10_000
-
-
-class Answerer:
-    """on_state double: answers each state with a PWM payload carrying its seq."""
-
-    def __init__(self, command="none"):
-        self.calls = []
-        self.command = command
-
-    def __call__(self, l_pkt, q_pkt, now_us):
-        seq = l_pkt[1]
-        self.calls.append((now_us, seq))
-        return encode_pwm(PwmCommand(seq=seq, pwm_us=(1100, 1200, 1300, 1400),
-                                     command=self.command))
 
 
 def make_link(**kw):
     rx, tx = MemoryLine(), MemoryLine()
     host = HostEnd(rx, tx)
-    answer = Answerer()
-    link = SerialLink(host, answer, **kw)
+    link = SerialLink(host, **kw)
+    answer = Answerer(link, pwm_us=(1100, 1200, 1300, 1400))
     return link, rx, tx, answer
+
+
+def heartbeat_frame(fmt: str) -> bytes:
+    return SerialFramer().encode(FRAME_HEARTBEAT, Heartbeat("ground_mcu", format=fmt).encode())
 
 
 def written_frames(tx: MemoryLine):
@@ -118,6 +116,8 @@ def test_link_lost_between_quarter_second_and_one_poll_period_after_the_last_sta
     assert t_last + 250_000 <= declared < t_last + 250_000 + poll_us
     h = link.health(declared)
     assert h.link_lost and h.status == "lost" and h.lost_events == 1
+    # the listener hears of it once, when it is declared
+    assert [e.t_us for e in answer.of_type(LinkLost)] == [declared]
 
 
 def test_no_pwm_while_lost_and_recovery_is_flagged():
@@ -136,17 +136,21 @@ def test_no_pwm_while_lost_and_recovery_is_flagged():
     assert not link.lost and h.recoveries == 1 and h.status == "up"
     assert h.states_missed == 80  # seq 9 -> 90
     assert [decode_pwm(f.payload).seq for f in written_frames(tx) if f.type == FRAME_PWM] == [90]
+    lost, back = answer.of_type(LinkLost), answer.of_type(LinkBack)
+    assert len(lost) == 1 and len(back) == 1 and back[0].t_us == 900_000
+    assert back[0].lost_s == pytest.approx((900_000 - lost[0].t_us) / 1e6)
 
 
 def test_heartbeat_at_one_hertz_and_own_echo_is_not_a_peer():
     rx, tx = MemoryLine(), MemoryLine()
-    link = SerialLink(HostEnd(rx, tx), Answerer())
+    link = SerialLink(HostEnd(rx, tx))
+    answer = Answerer(link)
     for t in range(0, 3_500_000, 7_000):
         rx.write(tx.take())  # loop://: everything we send comes back
         link.poll(t)
     assert link.heartbeats_sent == 4  # t = 0, 1, 2, 3 s
     assert link.own_heartbeats_echoed >= 3
-    assert not link.peer_seen
+    assert not link.peer_seen and answer.of_type(PeerSeen) == []
 
 
 def test_mcu_heartbeat_error_and_telemetry_are_taken_in():
@@ -160,14 +164,18 @@ def test_mcu_heartbeat_error_and_telemetry_are_taken_in():
     assert link.peer_seen and h.peer_format == "ascii"
     assert h.errors_received == 1 and h.last_error == "3: radio not found"
     assert h.drops["unexpected"] == 1
+    assert [type(e) for e in answer.events] == [Notice, PeerSeen]  # followed ascii, then up
 
 
 @pytest.mark.parametrize("fmt, other", [("binary", "ascii"), ("ascii", "binary")])
-def test_a_state_in_the_other_format_is_a_bad_state_drop(fmt, other):
+def test_a_pinned_link_refuses_a_state_in_the_other_format_at_once(fmt, other):
     link, rx, tx, answer = make_link(fmt=fmt)
     rx.write(state_frame(state_sample(seq=1), other))
-    link.poll(0)
-    assert link.health(0).drops["bad_state"] == 1 and answer.calls == []
+    with pytest.raises(PeerFormatError) as err:
+        link.poll(0)
+    assert f"speaks {other} (its state frames)" in str(err.value)
+    assert f"asked for {fmt}" in str(err.value)
+    assert answer.calls == []
 
 
 @pytest.mark.parametrize("cut", [0, 1, 5, 20])
@@ -182,3 +190,104 @@ def test_joining_a_running_stream_halfway_is_a_startup_drop_not_a_crc_error(cut)
     assert [seq for _, seq in answer.calls] == ([0, 1, 2] if cut == 0 else [1, 2])
     assert h.crc_errors == 0 and h.serial_resyncs == 0
     assert h.drops["startup"] == (0 if cut == 0 else 1)
+
+
+def test_peer_seen_is_published_once_and_failsafe_on_its_rising_edge():
+    link, rx, tx, answer = make_link()
+    flags = [False, False, True, True, False, True]
+    for k, failsafe in enumerate(flags):
+        rx.write(state_frame(state_sample(seq=k, t_ms=10 * k, armed=True, failsafe=failsafe)))
+        link.poll(k * PERIOD_US)
+    assert [e.t_us for e in answer.of_type(PeerSeen)] == [0]
+    assert [e.t_us for e in answer.of_type(FailsafeReported)] == [2 * PERIOD_US, 5 * PERIOD_US]
+    assert link.health(6 * PERIOD_US).failsafe_events == 2
+
+
+def test_crc_errors_are_noticed_at_most_once_a_second():
+    bad = bytearray(state_frame(state_sample(), "ascii"))
+    bad[10] ^= 0x40                      # a data byte: the frame holds together, its CRC fails
+    link, rx, tx, answer = make_link()
+    for t in range(0, 2_500_000, PERIOD_US):
+        rx.write(bytes(bad))
+        link.poll(t)
+    # the first frame is the one the link joined: a startup drop, not a CRC error
+    notices = answer.of_type(Notice)
+    assert [n.t_us for n in notices] == [10_000, 1_010_000, 2_010_000]
+    assert notices[0].text == "serial CRC errors: 1" and notices[0].severity == 4
+    assert notices[-1].text == "serial CRC errors: 201"      # the count so far, not per second
+    h = link.health(2_500_000)
+    assert h.crc_errors == 249 and h.drops["startup"] == 1
+
+
+def test_an_unpinned_link_learns_the_format_from_the_first_state_and_answers_in_it():
+    link, rx, tx, answer = make_link()
+    assert link.fmt == "binary"                              # until the peer says otherwise
+    rx.write(state_frame(state_sample(z_m=-1.0), "ascii"))
+    link.poll(0)
+    assert [n.text for n in answer.of_type(Notice)] == [
+        "the ground MCU speaks ascii (its state frames): following it"]
+    assert len(answer.calls) == 1                     # the state that taught it is answered
+    frames = written_frames(tx)
+    pwm = [f.payload for f in frames if f.type == FRAME_PWM]
+    assert len(pwm) == 1 and decode_pwm(pwm[0], "ascii").pwm_us == (1100, 1200, 1300, 1400)
+    # its own heartbeat names the format it now speaks
+    assert [Heartbeat.decode(f.payload).format for f in frames
+            if f.type == FRAME_HEARTBEAT] == ["ascii"]
+    h = link.health(0)
+    assert h.format == "ascii" and h.drops["bad_state"] == 0 and h.loss_pct is None
+
+
+def test_an_unpinned_link_follows_the_heartbeat_and_then_only_the_heartbeat():
+    link, rx, tx, answer = make_link()
+    rx.write(heartbeat_frame("ascii"))
+    link.poll(0)
+    assert [type(e) for e in answer.events] == [Notice, PeerSeen]
+    assert answer.events[0].text == "the ground MCU speaks ascii (its heartbeat): following it"
+    assert answer.events[1].text == "the ground MCU answers (ascii)"
+    rx.write(state_frame(state_sample(), "ascii"))
+    link.poll(PERIOD_US)
+    # the heartbeat has spoken: a state in another format is a drop, not a switch
+    rx.write(state_frame(state_sample(seq=2)))
+    link.poll(2 * PERIOD_US)
+    assert len(answer.calls) == 1 and link.fmt == "ascii"
+    assert link.health(2 * PERIOD_US).drops["bad_state"] == 1
+    # a ground MCU reconfigured to binary is followed again
+    rx.write(heartbeat_frame("binary") + state_frame(state_sample(seq=3)))
+    link.poll(3 * PERIOD_US)
+    assert link.fmt == "binary" and [seq for _, seq in answer.calls][-1] == 3
+    assert answer.of_type(Notice)[-1].text.startswith("the ground MCU speaks binary")
+    assert len(answer.of_type(PeerSeen)) == 1
+
+
+@pytest.mark.parametrize("pinned, peer", [("binary", "ascii"), ("ascii", "binary")])
+def test_a_pinned_link_refuses_a_peer_that_speaks_another_format_in_one_line(pinned, peer):
+    link, rx, tx, answer = make_link(fmt=pinned)
+    rx.write(state_frame(state_sample(seq=1), peer) + heartbeat_frame(peer))
+    with pytest.raises(PeerFormatError) as info:
+        link.poll(0)
+    message = str(info.value)
+    assert "\n" not in message
+    assert f"speaks {peer}" in message and f"asked for {pinned}" in message
+    assert answer.calls == [] and link.fmt == pinned
+    assert all(f.type != FRAME_PWM for f in written_frames(tx))
+
+
+def test_a_pinned_link_takes_a_peer_of_its_own_format_without_a_notice():
+    link, rx, tx, answer = make_link(fmt="ascii")
+    rx.write(heartbeat_frame("ascii") + state_frame(state_sample(), "ascii"))
+    link.poll(0)
+    assert [type(e) for e in answer.events] == [PeerSeen] and len(answer.calls) == 1
+
+
+@pytest.mark.parametrize("taken", [0, 5])
+def test_a_command_the_port_does_not_take_whole_is_not_counted_as_sent(taken):
+    class Refusing(HostEnd):
+        def write(self, data):
+            return min(taken, len(data))
+
+    rx, tx = MemoryLine(), MemoryLine()
+    link = SerialLink(Refusing(rx, tx))
+    answer = Answerer(link)
+    rx.write(state_frame(state_sample(seq=1)))
+    link.poll(0)
+    assert len(answer.calls) == 1 and link.health(0).sent == 0

@@ -18,6 +18,7 @@ def test_loop_url_is_a_non_blocking_byte_transport():
         assert t.write(b"\x01\x02\x00") == 3
         assert t.read_available() == b"\x01\x02\x00"
         assert t.read_available() == b""
+        assert t.fileno() is None                 # nothing to wake on: the loop polls it
 
 
 @pytest.mark.parametrize("url, message", [
@@ -54,7 +55,7 @@ def test_a_pty_path_works_both_ways_and_a_closed_master_is_a_closed_transport():
     t = open_serial(path)
     try:
         os.write(master, b"abc\x00")
-        _wait_readable(t._port.fileno())
+        _wait_readable(t.fileno())                # what the real-time loop sleeps on
         assert t.read_available() == b"abc\x00"
         assert t.write(b"xyz") == 3
         _wait_readable(master)
@@ -77,10 +78,10 @@ def test_socket_transport_reads_what_the_server_sent():
     conn, _ = server.accept()
     try:
         conn.sendall(b"\x05\x53\x00")
-        _wait_readable(t._port.fileno())
+        _wait_readable(t.fileno())
         assert t.read_available() == b"\x05\x53\x00"
         conn.close()
-        _wait_readable(t._port.fileno())
+        _wait_readable(t.fileno())
         with pytest.raises(TransportClosedError):
             t.read_available()
     finally:

@@ -64,19 +64,19 @@ def test_take_off_climb_fly_forward_hover_land_and_quit():
         snap = await step(app, pilot, b, 2.0)
         assert snap.mode is Mode.FLYING and snap.reference.u_target_m_s == pytest.approx(0.5)
         assert snap.sample.u_m_s == pytest.approx(0.5, abs=0.1)
-        x_moving = float(b.rig.plant.x[9])
+        x_moving = float(b.plant.x[9])
         assert 0.6 < x_moving < 1.2                                  # north at ~0.5 m/s
         await pilot.press("h")
         snap = await step(app, pilot, b, 3.0)
         assert snap.mode is Mode.HOVER and snap.reference.u_target_m_s == 0.0
-        held = float(b.rig.plant.x[9])
+        held = float(b.plant.x[9])
         snap = await step(app, pilot, b, 2.0)
-        assert abs(float(b.rig.plant.x[9]) - held) < 0.05            # holds position
+        assert abs(float(b.plant.x[9]) - held) < 0.05            # holds position
         await pilot.press("l")
         b.advance_until(lambda b: b.session.pilot.mode is Mode.LANDED, 15.0)
         snap = await step(app, pilot, b, 2.5)
         assert snap.mode is Mode.LANDED and not b.drone.failsafe.armed
-        assert b.rig.plant.on_ground
+        assert b.plant.on_ground
         assert "N  x" in text_of(app, "#position") and "M1 1000" in text_of(app, "#motors")
         await pilot.press("escape")                                   # landed: quits at once
         await step(app, pilot, b, 0.1)

@@ -4,6 +4,7 @@ import dataclasses
 
 import pytest
 
+from groundstation.links.base import LinkStatus
 from groundstation.tui.panels import render_link, render_motors
 from groundstation.tui.track_plot import plot_bounds, render_track
 from tests.groundstation.tui.sim_backend import SimBackend
@@ -73,7 +74,7 @@ def test_link_panel_figures_and_the_lost_banner(hovering):
     assert "loss" in text and "0.0 %" in text
     assert "rtt" in text and "ack age" in text and "failsafe  ok" in text
     lost = dataclasses.replace(snap, health=dataclasses.replace(
-        snap.health, link_lost=True, status="lost", failsafe_countdown_s=0.12))
+        snap.health, status=LinkStatus.LOST, failsafe_countdown_s=0.12))
     text = render_link(lost).plain
     assert text.startswith(" LINK LOST") and "failsafe in 0.12 s" in text
     starved = dataclasses.replace(lost, health=dataclasses.replace(lost.health,

@@ -8,23 +8,24 @@ import asyncio
 
 import pytest
 
-from groundstation.sim.embedded import build_embedded_flight
+from groundstation.flight import FlightSpec, build_flight
+from groundstation.links.registry import SimVehicle
 from groundstation.teleop.script import parse_key_script
 from groundstation.tui.app import GroundStationApp
-from protocol.preset import load_preset
 from tests.groundstation.tui.sim_backend import SimBackend
 
-KEYS = "t,wait:3,space,w,w,l,h,e,d,h,l"
+# the last wait outlasts the landing: a headless script that ends in the air is landed by the
+# session with an Esc of its own, which is no key of the pilot's
+KEYS = "t,wait:3,space,w,w,l,h,e,d,h,l,wait:10"
 TEXTUAL = {"space": "space", "esc": "escape"}
 
 
 def headless():
     script = parse_key_script(KEYS, 1.0)
-    scheduler, rig, session = build_embedded_flight(load_preset("kth"), script=script,
-                                                    estimator="truth")  # as SimBackend
-    while not session.done and scheduler.now_us() < 40_000_000:
-        scheduler.run_until(scheduler.now_us() + 50_000)
-    return session, rig, script
+    flight = build_flight(FlightSpec(url="embedded:nrf24", script=script,
+                                     sim=SimVehicle(estimator="truth")))  # as SimBackend
+    flight.run(limit_s=40.0)
+    return flight.session, flight.opened.vehicle, script
 
 
 def interactive(script):
@@ -46,7 +47,7 @@ def interactive(script):
 
 
 def test_script_and_keyboard_fly_the_same_flight():
-    session, rig, script = headless()
+    session, vehicle, script = headless()
     backend = interactive(script)
 
     def story(s):
@@ -56,5 +57,5 @@ def test_script_and_keyboard_fly_the_same_flight():
     assert ["refused" if r.status == "refused" else r.key for r in backend.presses] == \
         ["refused" if r.status == "refused" else r.key for _, r in session.keys]
     assert session.pilot.mode.value == backend.session.pilot.mode.value == "LANDED"
-    for ours, theirs in zip(backend.rig.plant.x[9:12], rig.plant.x[9:12], strict=True):
+    for ours, theirs in zip(backend.plant.x[9:12], vehicle.plant.x[9:12], strict=True):
         assert float(ours) == pytest.approx(float(theirs), abs=0.05)

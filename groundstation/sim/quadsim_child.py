@@ -1,11 +1,12 @@
 """The embedded simulated drone as a child process: ``quadsim --vehicle arduino --pty``.
 
-The TUI talks to it exactly as to hardware: through the pty whose path quadsim prints as the
-first line on stdout.  The child runs in its own session (so a terminal's Ctrl+C or hang-up does
-not reach it directly) and is always ended by us: :meth:`VehicleChild.stop` sends SIGTERM to its
-process group, waits, escalates to SIGKILL, and reaps it.  Every child still running is also
-stopped at interpreter exit (``atexit``).  Should this process die without any of that (SIGKILL),
-quadsim ends by itself when the pty's other end closes.
+The ``pty:`` link kind (:func:`open_quadsim_pty`, the TUI's default) starts it and flies it exactly
+as hardware: through the pty whose path quadsim prints as the first line on stdout. The child runs
+in its own session (so a terminal's Ctrl+C or hang-up does not reach it directly) and is always
+ended by us: :meth:`VehicleChild.stop` sends SIGTERM to its process group, waits, escalates to
+SIGKILL, and reaps it. Every child still running is also stopped at interpreter exit (``atexit``).
+Should this process die without any of that (SIGKILL), quadsim ends by itself when the pty's other
+end closes.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ import time
 from pathlib import Path
 
 from protocol.errors import ConfigError
+from protocol.wire_format import WireFormat
+
+from ..control.predictor import ack_payload_delay_s
+from ..links.registry import LinkRequest, OpenedLink, SimVehicle
+from ..links.serial_open import serial_link_on
 
 START_TIMEOUT_S = 60.0  # quadsim compiles its plant first when the numba cache is cold
 STOP_TIMEOUT_S = 3.0
@@ -27,14 +33,49 @@ STOP_TIMEOUT_S = 3.0
 _live: set[VehicleChild] = set()
 
 
-def quadsim_argv(*, preset: str = "kth", fmt: str = "binary", seed: int = 0,
-                 loss: str | None = None, extra: tuple[str, ...] = ()) -> list[str]:
+def quadsim_argv(sim: SimVehicle, fmt: WireFormat) -> list[str]:
     """The command line of the child: this Python running ``firmware_sim.cli``."""
     argv = [sys.executable, "-m", "firmware_sim.cli", "--vehicle", "arduino", "--pty",
-            "--preset", str(preset), "--format", fmt, "--seed", str(seed)]
-    if loss is not None:
-        argv += ["--loss", loss]
-    return argv + list(extra)
+            "--preset", str(sim.preset), "--format", fmt.value, "--seed", str(sim.seed),
+            "--loss", sim.loss, "--estimator", sim.estimator, "--data-rate", sim.data_rate,
+            "--failsafe-timeout", f"{sim.failsafe_timeout_s:g}",
+            "--serial-error-rate", f"{sim.serial_garble:g}"]
+    return argv
+
+
+def open_quadsim_pty(target: str, request: LinkRequest) -> OpenedLink:
+    """Start quadsim on a pty and open a serial link to it, on the wall clock.
+
+    Its stderr (the end-of-run summary) goes to ``FLIGHT.quadsim.log`` beside the flight's
+    telemetry log.  The link knows the child's configuration, so latency compensation predicts
+    over the child's ACK-payload delay.
+
+    Raises
+    ------
+    ConfigError
+        Options a child cannot take, or the child did not start.
+    """
+    if target:
+        raise ConfigError(f"pty: takes no target, got {target!r}", key="--link")
+    sim = request.sim or SimVehicle()
+    if sim.state12 is not None or sim.cut_link_at_s is not None or sim.rate_cutoff_hz:
+        raise ConfigError("a quadsim child starts on the ground with its defaults: no start "
+                          "state, link cut or rate cut-off", key="--link")
+    fmt = WireFormat(request.fmt or WireFormat.BINARY)
+    child = VehicleChild.start(quadsim_argv(sim, fmt),
+                               stderr_path=request.sibling_log("quadsim.log"))
+    try:
+        opened = serial_link_on(child.endpoint, request, label=(
+            f"embedded quadsim ({request.params.name}, nRF24 {sim.data_rate}) on "
+            f"{child.endpoint}"))
+    except BaseException:
+        child.stop()
+        raise
+    opened.predictor_delay_s = ack_payload_delay_s(request.params, fmt, sim.data_rate)
+    opened.closers.append(child.stop)
+    opened.summary = child.summary
+    opened.vehicle_process = child
+    return opened
 
 
 class VehicleChild:

@@ -1,4 +1,4 @@
-"""Link health from what the laptop can observe of the serial link (PROTOCOL.md §2–4).
+"""The serial link's health from what the laptop can observe of it (PROTOCOL.md §2–4).
 
 The laptop sees, for every 'S' frame, its arrival time on the laptop clock ``a`` and (binary
 format only) the drone's cycle counter ``seq``, the drone clock ``t_ms`` and its status bits; for
@@ -60,9 +60,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from types import MappingProxyType
+from typing import ClassVar
 
 from protocol.serial_messages import ErrorReport, Heartbeat, LinkTelemetry
+from protocol.wire_format import WireFormat
+
+from .base import LinkHealth, LinkStatus
 
 SEQ_MODULUS = 256
 T_MS_MODULUS = 1 << 16
@@ -70,51 +73,27 @@ RTT_GIVE_UP_US = 2_000_000
 #: A 'P' written this shortly before a 'T' arrives may still be on its way to the ground MCU
 #: (a 16-byte 'P' plus a 31-byte 'T' take 4.1 ms at 115200 baud).
 IN_FLIGHT_GUARD_US = 5_000
-STATUS_WAITING, STATUS_UP, STATUS_LOST = "waiting", "up", "lost"
 
 
 @dataclass(frozen=True)
-class LinkHealth:
-    """One snapshot of the link as the laptop sees it (see the module docstring).
+class SerialLinkHealth(LinkHealth):
+    """The serial link's snapshot: the common figures plus what only this link can tell (see
+    the module docstring).  ``resyncs`` is ``serial_resyncs + mcu_resyncs``."""
 
-    Times are on the caller's clock (``t_us``); ``None`` means "not observable (yet)".
-    """
+    kind: ClassVar[str] = "serial"
 
-    t_us: int
-    status: str                       # "waiting" (no state yet), "up", "lost"
-    link_lost: bool
-    lost_events: int
-    recoveries: int
-    states_received: int
-    states_missed: int
-    duplicates: int
-    state_rate_hz: float
-    loss_pct: float | None
-    rate_deficit_pct: float | None
-    rtt_ms: float | None
-    ack_age_ms: float | None
-    sent: int
-    acked: int | None
-    lost: int | None
-    crc_errors: int
-    serial_resyncs: int
-    mcu_resyncs: int | None
-    drops: Mapping[str, int]
-    failsafe: bool | None
-    failsafe_events: int
-    failsafe_countdown_s: float | None
-    armed: bool | None
-    peer_seen: bool
-    peer_format: str | None
-    heartbeats_received: int
-    errors_received: int
-    last_error: str | None
+    format: str = "binary"
+    rate_deficit_pct: float | None = None
+    ack_age_ms: float | None = None
+    serial_resyncs: int = 0
+    mcu_resyncs: int | None = None
+    heartbeats_sent: int = 0
+    heartbeats_received: int = 0
+    errors_received: int = 0
     mcu: LinkTelemetry | None = field(default=None, repr=False)
 
-    def as_dict(self) -> dict:
-        """Plain JSON-able values (the 'T' counters as a nested dict)."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "mcu"}
-        out["drops"] = dict(self.drops)
+    def stats(self) -> dict:
+        out = super().stats()
         out["mcu"] = None if self.mcu is None else {
             f.name: getattr(self.mcu, f.name) for f in fields(self.mcu)}
         return out
@@ -127,13 +106,14 @@ class _State:
     t_ms: int | None
 
 
-class LinkHealthEstimator:
-    """Accumulates observations; :meth:`snapshot` gives a :class:`LinkHealth`.
+class SerialHealthEstimator:
+    """Accumulates observations; :meth:`snapshot` gives a :class:`SerialLinkHealth`.
 
     Parameters
     ----------
-    fmt : str
-        ``"binary"`` or ``"ascii"`` (what the state packets can tell, see the module docstring).
+    fmt : WireFormat
+        What the state packets can tell (see the module docstring); the link updates
+        :attr:`fmt` when it learns its peer speaks another format.
     window_s : float
         Window of the rate and loss figures.
     failsafe_timeout_s : float
@@ -142,9 +122,9 @@ class LinkHealthEstimator:
         The drone's cycle rate, for ``rate_deficit_pct``.
     """
 
-    def __init__(self, fmt: str = "binary", *, window_s: float = 1.0,
+    def __init__(self, fmt: WireFormat = WireFormat.BINARY, *, window_s: float = 1.0,
                  failsafe_timeout_s: float = 0.5, expected_rate_hz: float | None = None):
-        self.fmt = fmt
+        self.fmt = WireFormat(fmt)
         self.window_us = int(window_s * 1e6)
         self.failsafe_timeout_us = int(failsafe_timeout_s * 1e6)
         self.expected_rate_hz = expected_rate_hz
@@ -207,7 +187,7 @@ class LinkHealthEstimator:
     def on_pwm_written(self, now_us: int, command: str | None = None) -> None:
         """The laptop wrote the 'P' answering the newest state (command None in ascii)."""
         self.sent += 1
-        self._ascii_failsafe_check(now_us)
+        self.check_silence(now_us)
         self._silence_counted = False
         self.last_write_us = now_us
         self._recent_writes.append(now_us)
@@ -247,10 +227,11 @@ class LinkHealthEstimator:
         return max(0, self.failsafe_timeout_us - (now_us - self.last_write_us)) / 1e6
 
     def snapshot(self, now_us: int, framer_stats: Mapping[str, int],
-                 link_drops: Mapping[str, int] | None = None) -> LinkHealth:
+                 link_drops: Mapping[str, int] | None = None, *,
+                 heartbeats_sent: int = 0) -> SerialLinkHealth:
         """The figures at ``now_us``; ``framer_stats`` is :attr:`SerialFramer.stats`."""
         self._trim(now_us)
-        self._ascii_failsafe_check(now_us)
+        self.check_silence(now_us)
         drops = {cause: n for cause, n in framer_stats.items() if cause != "frames"}
         serial_resyncs = sum(drops.values())
         drops.update(link_drops or {})
@@ -262,7 +243,7 @@ class LinkHealthEstimator:
             span_us = (self._window[-1][0] - self._first_us) if self._window else 0
             rate_hz = (received - 1) / (span_us / 1e6) if received > 1 and span_us > 0 else 0.0
         loss = None
-        if self.fmt == "binary" and received + missed > 0:
+        if self.fmt.carries_seq and received + missed > 0:
             loss = 100.0 * missed / (received + missed)
         deficit = None
         if self.expected_rate_hz and self._last is not None:
@@ -273,26 +254,28 @@ class LinkHealthEstimator:
             acked = max(0, t.ack_payloads_queued - t.ack_payloads_replaced)
             lost = max(0, self._sent_before_telemetry - acked)
             mcu_resyncs = t.resyncs
-        status = (STATUS_WAITING if self._last is None
-                  else STATUS_LOST if self.link_lost else STATUS_UP)
+        status = (LinkStatus.WAITING if self._last is None
+                  else LinkStatus.LOST if self.link_lost else LinkStatus.UP)
         last_error = None
         if self.errors:
             report = self.errors[-1][1]
             last_error = f"{report.code}: {report.text}" if report.text else str(report.code)
-        return LinkHealth(
-            t_us=now_us, status=status, link_lost=self.link_lost, lost_events=self.lost_events,
+        return SerialLinkHealth(
+            t_us=now_us, status=status, lost_events=self.lost_events,
             recoveries=self.recoveries, states_received=self.states_received,
             states_missed=self.states_missed, duplicates=self.duplicates, state_rate_hz=rate_hz,
             loss_pct=loss, rate_deficit_pct=deficit, rtt_ms=self.rtt_ms,
             ack_age_ms=self.ack_age_ms, sent=self.sent, acked=acked,
-            lost=lost, crc_errors=drops.get("crc", 0), serial_resyncs=serial_resyncs,
-            mcu_resyncs=mcu_resyncs, drops=MappingProxyType(drops), failsafe=self.failsafe,
+            lost=lost, crc_errors=drops.get("crc", 0),
+            resyncs=serial_resyncs + (mcu_resyncs or 0), serial_resyncs=serial_resyncs,
+            mcu_resyncs=mcu_resyncs, drops=drops, failsafe=self.failsafe,
             failsafe_events=self.failsafe_events,
             failsafe_countdown_s=self.failsafe_countdown_s(now_us), armed=self.armed,
             peer_seen=self._last is not None or self.heartbeat is not None,
             peer_format=None if self.heartbeat is None else self.heartbeat.format,
-            heartbeats_received=self.heartbeats_received, errors_received=self.errors_received,
-            last_error=last_error, mcu=self.telemetry)
+            heartbeats_sent=heartbeats_sent, heartbeats_received=self.heartbeats_received,
+            errors_received=self.errors_received, last_error=last_error, mcu=self.telemetry,
+            format=self.fmt.value)
 
     # ------------------------------------------------------------------ internals
 
@@ -334,9 +317,10 @@ class LinkHealthEstimator:
                 elif now_us - t0_us > RTT_GIVE_UP_US:
                     self._rtt_pending = None
 
-    def _ascii_failsafe_check(self, now_us: int) -> None:
-        """Ascii has no failsafe bit: count each silence of ``failsafe_timeout`` after PWM once."""
-        if self.fmt != "ascii" or self.last_write_us is None or self._silence_counted:
+    def check_silence(self, now_us: int) -> None:
+        """Without status bits (ascii) the failsafe is inferred: count each silence of
+        ``failsafe_timeout`` after PWM had been flowing, once."""
+        if self.fmt.carries_status or self.last_write_us is None or self._silence_counted:
             return
         if now_us - self.last_write_us >= self.failsafe_timeout_us:
             self.failsafe_events += 1
