@@ -11,8 +11,8 @@ A key script starts when the first state arrives (a person also waits for the li
 The session is done when the script is over and the vehicle is settled (landed and disarmed,
 killed, in failsafe, or never armed; a script that ends with the vehicle in the air and
 no ``duration_s`` lands it first, as Esc does), when the pilot quit (Esc) and settled, at
-``duration_s``, when nobody answered within ``peer_timeout_s``, or when stopped from outside.  "Quit now"
-(:meth:`FlightSession.quit_now`) kills the motors first if they may be running and keeps
+``duration_s``, when nobody answered within ``peer_timeout_s``, or when stopped from outside.
+"Quit now" (:meth:`FlightSession.quit_now`) kills the motors first if they may be running and keeps
 answering for :data:`KILL_HOLD_US` so the kill reaches the drone.
 """
 

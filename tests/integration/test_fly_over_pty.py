@@ -33,8 +33,9 @@ def quadsim_pty(*args: str):
     transport; the estimate's metres of error belong to the estimator's tests); yields the pty
     path it printed."""
     sim = subprocess.Popen([str(BIN / "quadsim"), "--vehicle", "arduino", "--pty",
-                            "--estimator", "truth", "--duration", "50", *args], cwd=REPO, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            "--estimator", "truth", "--duration", "50", *args], cwd=REPO,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True)
     try:
         ready, _, _ = select.select([sim.stdout], [], [], TIMEOUT_S)
         assert ready, "quadsim printed no pty path"
