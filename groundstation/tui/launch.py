@@ -14,6 +14,7 @@ the core is asked to stop safely, its result is collected and every process is r
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from protocol.errors import ConfigError
@@ -73,12 +74,26 @@ def _remove_empty_logs(log: Path, existing: set[Path], new_dirs: list[Path]) -> 
             break
 
 
+#: How much the screen's process lowers its own scheduling priority once the flight core (and
+#: the vehicle it started) run: a redraw that competes with them for a core waits instead.
+SCREEN_NICENESS = 10
+
+
+def _yield_to_the_flight() -> None:
+    """Lower this process's priority (never needs privileges), not the flight core's."""
+    try:
+        os.nice(SCREEN_NICENESS)
+    except OSError:
+        pass  # a platform without nice: the screen keeps its priority
+
+
 def fly_in_tui(spec: FlightSpec) -> CoreBackend:
     """Fly ``spec`` in the TUI until the app ends; the closed backend (its ``result`` and
     ``error``)."""
     from .app import GroundStationApp
 
     backend = start_backend(spec)
+    _yield_to_the_flight()
     app = GroundStationApp(backend, vehicle_label=f"{backend.label}  log {spec.log_path}",
                            handle_signals=True)
     try:
