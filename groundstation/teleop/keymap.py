@@ -18,12 +18,16 @@ T      ``TAKEOFF``            arm, then climb at 0.5 m/s to 1 m
 K      ``KILL``               motors off now; asks to confirm: a second K (or Y) within 3 s
 Y      ``CONFIRM``            confirms a pending kill
 Esc    ``QUIT``               land first (if flying), then end the session
+↑ / ↓  ``GIMBAL_UP/DOWN``     camera pitch +/- 5° (vehicles with a gimbal; any mode)
+← / →  ``GIMBAL_LEFT/RIGHT``  camera heading -/+ 10° relative to the vehicle
+G      ``GIMBAL_CENTER``      camera level, straight ahead
 =====  =====================  ==========================================================
 
 The thesis steps yaw and altitude as positions, not rates; u and v are body velocities that the
 reference integrates into position.  A held key is a stream of presses (terminal autorepeat), so
 holding it ramps the reference.  Key *names* are what ``--keys`` scripts and the TUI use:
-lower-case letters, ``space``, ``esc``; textual's ``escape`` and a literal ``" "`` are aliases.
+lower-case letters, ``space``, ``esc``, the arrows ``up`` ``down`` ``left`` ``right``; textual's
+``escape`` and a literal ``" "`` are aliases.
 """
 
 from __future__ import annotations
@@ -49,6 +53,11 @@ class Action(enum.Enum):
     KILL = "kill"
     CONFIRM = "confirm"
     QUIT = "quit"
+    GIMBAL_UP = "gimbal_up"
+    GIMBAL_DOWN = "gimbal_down"
+    GIMBAL_LEFT = "gimbal_left"
+    GIMBAL_RIGHT = "gimbal_right"
+    GIMBAL_CENTER = "gimbal_center"
 
 
 #: Key name -> action (the canonical names, in the order of the table above).
@@ -57,6 +66,8 @@ KEYMAP: Mapping[str, Action] = MappingProxyType({
     "e": Action.YAW_RIGHT, "q": Action.YAW_LEFT, "space": Action.UP, "c": Action.DOWN,
     "h": Action.HOVER, "l": Action.LAND, "r": Action.TRACK, "t": Action.TAKEOFF,
     "k": Action.KILL, "y": Action.CONFIRM, "esc": Action.QUIT,
+    "up": Action.GIMBAL_UP, "down": Action.GIMBAL_DOWN, "left": Action.GIMBAL_LEFT,
+    "right": Action.GIMBAL_RIGHT, "g": Action.GIMBAL_CENTER,
 })
 
 KEY_ALIASES: Mapping[str, str] = MappingProxyType({
@@ -68,6 +79,9 @@ MOTION = frozenset({Action.FORWARD, Action.BACK, Action.LEFT, Action.RIGHT,
                     Action.YAW_RIGHT, Action.YAW_LEFT, Action.UP, Action.DOWN})
 #: Of those, the ones that command a body velocity (the others step a position).
 VELOCITY = frozenset({Action.FORWARD, Action.BACK, Action.LEFT, Action.RIGHT})
+#: The camera's keys: they aim the gimbal and leave the flight mode alone.
+GIMBAL = frozenset({Action.GIMBAL_UP, Action.GIMBAL_DOWN, Action.GIMBAL_LEFT,
+                    Action.GIMBAL_RIGHT, Action.GIMBAL_CENTER})
 
 
 def canonical_key(name: str) -> str | None:

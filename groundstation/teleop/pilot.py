@@ -19,7 +19,8 @@ from protocol.state_packets import StateSample
 
 from ..control.reference import FlatPoint
 from ..control.trajectory import Ellipse
-from .keymap import KEYMAP, Action, canonical_key
+from .gimbal import GimbalAim
+from .keymap import GIMBAL, KEYMAP, Action, canonical_key
 from .modes import AIRBORNE, RESUME, RESUME_MODE, Event, Mode, Refusal, transition
 from .reference import Shaper, TeleopConfig
 
@@ -85,6 +86,8 @@ class TeleopPilot:
         What R flies: anything with ``sample(t_s) -> FlatPoint`` and ``duration_s()``, flown
         relative to the hover point (its ``sample(0)`` is put there).  The KTH ellipse by
         default (:attr:`track`).
+    gimbal : GimbalAim, optional
+        For a vehicle with a camera gimbal: the arrow keys and G aim it.
 
     Attributes
     ----------
@@ -98,13 +101,17 @@ class TeleopPilot:
     timeline : list of (int, Mode, str)
         Mode changes: time (µs), new mode, and the key or event that caused it.
     last_sample : StateSample or None
+    gimbal : GimbalAim or None
+        The camera's aim (None: no gimbal; its keys are refused).
     on_mode : callable or None
         Told of every mode change as ``on_mode(t_us, mode, cause, message)`` (the session
         publishes it); ``message`` is the one-line news for a status bar.
     """
 
-    def __init__(self, config: TeleopConfig | None = None, *, track=None):
+    def __init__(self, config: TeleopConfig | None = None, *, track=None,
+                 gimbal: GimbalAim | None = None):
         self.config = config or TeleopConfig()
+        self.gimbal = gimbal
         self.shaper = Shaper(self.config)
         self.mode = Mode.DISARMED
         self.reference: FlatPoint | None = None
@@ -147,6 +154,11 @@ class TeleopPilot:
                                                 f"within {self.config.kill_confirm_s:g} s")
         if action is Action.CONFIRM:
             return self._refuse(key, "nothing to confirm")
+        if action in GIMBAL:
+            if self.gimbal is None:
+                return self._refuse(key, "this vehicle has no gimbal")
+            self.last_message = self.gimbal.apply(action)
+            return self._result(key, "ok", self.last_message)
         if action is Action.QUIT:
             self.quit_requested = True
         before = self.mode

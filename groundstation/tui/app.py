@@ -44,7 +44,8 @@ from .snapshot import FlightSnapshot
 REFRESH_HZ = 10.0
 
 #: textual key names per pilot key (upper case too: a pilot with Caps Lock still flies).
-_TEXTUAL_KEYS = {"space": "space", "esc": "escape"}
+_TEXTUAL_KEYS = {"space": "space", "esc": "escape", "up": "up", "down": "down", "left": "left",
+                 "right": "right"}
 
 
 def _pilot_bindings() -> list[Binding]:

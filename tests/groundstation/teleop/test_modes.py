@@ -55,7 +55,9 @@ EVENT_SPEC = {
 
 def test_the_spec_covers_every_mode_and_key():
     assert {ABBR[m] for m in SPEC} == {m.value for m in Mode}
-    assert set(KEYS) | {"k", "y"} == set(KEYMAP)
+    # K and Y are the pilot's own (kill and its confirmation); the camera's keys leave the
+    # mode alone (tests/groundstation/teleop/test_gimbal_keys.py)
+    assert set(KEYS) | {"k", "y", "up", "down", "left", "right", "g"} == set(KEYMAP)
 
 
 @pytest.mark.parametrize("mode, key, target", CASES)
