@@ -81,11 +81,18 @@ class Autopilot:
         The newest state answered.
     last_state : ndarray (12,) or None
         It as the controller's state vector.
+    pwm_range_us : tuple of (int, int)
+        The ESC range (motors off, full).
+    motors_off_pwm_us : tuple of int
+        The pulses that stop the motors.
     """
 
     def __init__(self, loop: ControlLoop, pilot: Pilot):
         self.loop = loop
         self.pilot = pilot
+        act = loop.controller.actuation
+        self.pwm_range_us = (int(act.pwm_min_us), int(act.pwm_max_us))
+        self.motors_off_pwm_us = loop.off_pwm
         self.last_sample: StateSample | None = None
         self.last_state: np.ndarray | None = None
         self._last_xy = (0.0, 0.0)

@@ -90,6 +90,13 @@ class CycleAnswered(FlightEvent):
 
 
 @dataclass(frozen=True)
+class ServoOutputs(FlightEvent):
+    """The motor pulses a vehicle that flies itself reports it is sending, µs."""
+
+    pwm_us: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class LoopReport(FlightEvent):
     """The real-time loop's timing over its recent cycles (:meth:`LoopTimer.summary`)."""
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from protocol.preset import VehicleParams, load_preset
+from protocol.pwm import PwmCommand
 from protocol.wire_format import WireFormat
 
 from .autopilot import Autopilot, Pilot
@@ -23,8 +24,10 @@ from .control.lqr import design_for_controller
 from .control.predictor import StatePredictor
 from .links.registry import LinkRequest, OpenedLink, SimVehicle, open_link
 from .loop_timing import LoopTimer
+from .offboard import OffboardAutopilot, SetpointCommand
 from .result import session_result
 from .session import FlightSession
+from .teleop.gimbal import GimbalAim
 from .teleop.pilot import TeleopPilot
 from .teleop.reference import TeleopConfig
 from .teleop.script import KeyScript
@@ -155,10 +158,13 @@ class Flight:
 
 def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
                  params: VehicleParams | None = None) -> Flight:
-    """Open the link, design the controller, wire pilot, autopilot, session and recorder.
+    """Open the link, choose the autopilot it needs, wire pilot, session and recorder.
 
-    ``pilot`` defaults to the keyboard's :class:`~groundstation.teleop.pilot.TeleopPilot`;
-    ``params`` to ``load_preset(spec.preset)``.
+    ``pilot`` defaults to the keyboard's :class:`~groundstation.teleop.pilot.TeleopPilot`
+    (with the camera's keys when the vehicle has a gimbal); ``params`` to
+    ``load_preset(spec.preset)``.  The autopilot is the one the link's commands call for
+    (:data:`AUTOPILOTS`): the laptop's LQR for a link that carries motor pulses, set-points for
+    a vehicle that flies itself.
 
     Raises
     ------
@@ -166,31 +172,27 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
         A preset, link or log that cannot be used (nothing is left open).
     """
     params = params if params is not None else load_preset(spec.preset)
-    design = design_for_controller(params, spec.controller)
-    pilot = pilot if pilot is not None else TeleopPilot(spec.teleop)
-    recorder = None
-    if spec.log_path is not None:
-        from .telemetry.recorder import FlightRecorder  # pymavlink: only for logged flights
-
-        recorder = FlightRecorder(spec.log_path, mode=pilot.mode)
+    opened = open_link(spec.url, LinkRequest(
+        params=params, fmt=spec.fmt, baud=spec.baud, sim=spec.sim,
+        log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut))
     try:
-        opened = open_link(spec.url, LinkRequest(
-            params=params, fmt=spec.fmt, baud=spec.baud, sim=spec.sim,
-            log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut))
+        if pilot is None:
+            aim = GimbalAim(opened.gimbal) if opened.gimbal is not None else None
+            pilot = TeleopPilot(spec.teleop, gimbal=aim)
+        autopilot = AUTOPILOTS[opened.commands](params, spec, opened, pilot)
+        recorder = None
+        if spec.log_path is not None:
+            from .telemetry.recorder import FlightRecorder  # pymavlink: only logged flights
+
+            recorder = FlightRecorder(spec.log_path, mode=pilot.mode)
     except BaseException:
-        if recorder is not None:
-            recorder.close()
+        opened.close()
         raise
-    predictor = None
-    if spec.latency_comp and opened.predictor_delay_s:
-        predictor = StatePredictor(design.model, opened.predictor_delay_s)
-    loop = ControlLoop(params, design, predictor=predictor,
-                       command_delay_cycles=opened.command_delay_cycles)
     realtime = opened.clock.realtime
     timer = LoopTimer(params.rates.mcu_period_us, clock_ns=opened.clock.clock_ns) \
         if realtime else None
     ground_z_m = pilot.config.ground_z_m if isinstance(pilot, TeleopPilot) else 0.0
-    session = FlightSession(opened.link, Autopilot(loop, pilot), pilot, spec.script,
+    session = FlightSession(opened.link, autopilot, pilot, spec.script,
                             duration_s=spec.duration_s,
                             peer_timeout_s=spec.peer_timeout_s if realtime else None,
                             link_label=opened.label, ground_z_m=ground_z_m, timer=timer)
@@ -200,3 +202,27 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
             recorder.set_epoch(time.time_ns() // 1000 - opened.clock.now_us())
         session.subscribe(recorder)
     return Flight(spec, params, session, opened, recorder)
+
+
+def _laptop_lqr(params: VehicleParams, spec: FlightSpec, opened: OpenedLink,
+                pilot: Pilot) -> Autopilot:
+    """The laptop computes the pulses: the preset's LQR, latency compensation over the link's
+    known delay."""
+    design = design_for_controller(params, spec.controller)
+    predictor = None
+    if spec.latency_comp and opened.predictor_delay_s:
+        predictor = StatePredictor(design.model, opened.predictor_delay_s)
+    loop = ControlLoop(params, design, predictor=predictor,
+                       command_delay_cycles=opened.command_delay_cycles)
+    return Autopilot(loop, pilot)
+
+
+def _offboard(params: VehicleParams, spec: FlightSpec, opened: OpenedLink,
+              pilot: Pilot) -> OffboardAutopilot:
+    """The vehicle flies itself: the pilot's set-points (and the camera's aim) go to it."""
+    aim = pilot.gimbal if isinstance(pilot, TeleopPilot) else None
+    return OffboardAutopilot(params, pilot, gimbal=aim)
+
+
+#: The autopilot each kind of command calls for (``OpenedLink.commands``).
+AUTOPILOTS = {PwmCommand: _laptop_lqr, SetpointCommand: _offboard}

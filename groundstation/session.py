@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from protocol.errors import QuadstackError
+from protocol.pwm import PwmCommand
 from protocol.state_packets import StateSample
 
 from .autopilot import Autopilot, Pilot
@@ -33,6 +34,7 @@ from .events import (
     Listener,
     ModeChanged,
     Notice,
+    ServoOutputs,
 )
 from .links.base import LinkHealth, VehicleLink
 from .links.transports import TransportClosedError
@@ -95,6 +97,8 @@ class FlightSession:
         self.end_reason: str | None = None
         self.error: str | None = None
         self.last_sample: StateSample | None = None
+        #: the motor pulses now: those sent (laptop LQR), or those the vehicle reports
+        self.motor_pwm_us: tuple[int, ...] = autopilot.motors_off_pwm_us
         self._listeners: list[Listener] = []
         self._next_press = 0
         self._hold_until_us: int | None = None
@@ -195,17 +199,21 @@ class FlightSession:
         if self.link.send(command, now_us) and self.timer is not None:
             self.timer.answered(start_ns)
         self.last_sample = sample
+        if isinstance(command, PwmCommand):
+            self.motor_pwm_us = command.pwm_us
         alt_m = self.ground_z_m - sample.z_m
         if self.max_alt_m is None or alt_m > self.max_alt_m:
             self.max_alt_m = alt_m
         if self._listeners:
             ref = self.pilot.reference
             self.publish(CycleAnswered(
-                now_us, sample, command.pwm_us,
+                now_us, sample, self.motor_pwm_us,
                 None if ref is None else tuple(ref.pos_ned_m.tolist()),
                 None if ref is None else float(ref.yaw_rad)))
 
     def on_link_event(self, event: FlightEvent) -> None:
+        if isinstance(event, ServoOutputs):
+            self.motor_pwm_us = event.pwm_us
         if isinstance(event, LinkLost) and isinstance(self.pilot, TeleopPilot):
             self.publish(event)             # LINK LOST before the mode it causes
             self.pilot.on_link_lost(event.t_us)

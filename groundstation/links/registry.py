@@ -26,6 +26,7 @@ from typing import Protocol
 
 from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
+from protocol.pwm import PwmCommand
 from protocol.wire_format import WireFormat
 
 from .base import VehicleLink
@@ -151,6 +152,11 @@ class OpenedLink:
     input_fds : list of int
         Descriptors that become readable when the link has input (the real-time loop wakes
         on them at once, and polls at its period otherwise).
+    commands : type
+        What the link sends: motor pulses (:class:`~protocol.pwm.PwmCommand`, the laptop
+        computes them) or set-points (``SetpointCommand``, the vehicle flies itself).
+    gimbal : GimbalLimits or None
+        The vehicle's camera gimbal, when it has one.
     """
 
     link: VehicleLink
@@ -164,6 +170,8 @@ class OpenedLink:
     summary: Callable[[], str | None] | None = None
     vehicle_process: object | None = None
     input_fds: list[int] = field(default_factory=list)
+    commands: type = PwmCommand
+    gimbal: object | None = None
 
     def close(self) -> None:
         """Close the link, then everything else it holds (each step runs even if one

@@ -30,7 +30,8 @@ STATUS_STYLE = {"refused": "bold red", "confirm": "bold yellow", "unknown": "dim
 KEY_HELP = ("[b]W[/]/[b]S[/] +u/-u  [b]A[/]/[b]D[/] -v/+v  [b]E[/]/[b]Q[/] yaw +/-  "
             "[b]Space[/]/[b]C[/] up/down  [b]H[/] hover  [b]L[/] land  [b]R[/] track ellipse  "
             "[b]T[/] arm+take off  [b]K[/] kill (K again)  [b]Esc[/] quit (lands first; again: "
-            "now)  [b]^C[/] stop now  [b]↑↓←→[/]/[b]G[/] gimbal  [dim][b]F9[/] debug: cut/restore link[/]")
+            "now)  [b]^C[/] stop now  [b]↑↓←→[/]/[b]G[/] gimbal  "
+            "[dim][b]F9[/] debug: cut/restore link[/]")
 
 
 def _deg(rad: float | None) -> str:

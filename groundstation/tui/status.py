@@ -52,7 +52,7 @@ class FlightStatus:
 
 def take_status(session, now_us: int, *, link_cut: bool = False) -> FlightStatus:
     """The status of ``session`` (a teleop flight) at ``now_us``."""
-    pilot, loop = session.pilot, session.autopilot.loop
+    pilot = session.pilot
     start_us = session.start_us if session.start_us is not None else now_us
     sh, cfg = pilot.shaper, pilot.config
     ref = pilot.reference
@@ -62,11 +62,10 @@ def take_status(session, now_us: int, *, link_cut: bool = False) -> FlightStatus
         yaw_rad=None if ref is None else float(ref.yaw_rad),
         u_target_m_s=sh.u_m_s, v_target_m_s=sh.v_m_s,
         alt_target_m=cfg.ground_z_m - sh.z_target_m, yaw_target_rad=sh.yaw_target_rad)
-    act = loop.controller.actuation
     return FlightStatus(
         t_s=(now_us - start_us) / 1e6, start_us=start_us, mode=pilot.mode,
         quit_requested=pilot.quit_requested, done=session.done, end_reason=session.end_reason,
         sample=session.last_sample, reference=reference, ground_z_m=cfg.ground_z_m,
-        pwm_us=tuple(int(p) for p in loop.last_pwm_us),
-        pwm_range_us=(int(act.pwm_min_us), int(act.pwm_max_us)),
+        pwm_us=tuple(int(p) for p in session.motor_pwm_us),
+        pwm_range_us=session.autopilot.pwm_range_us,
         health=session.health(now_us), link_cut=link_cut)
