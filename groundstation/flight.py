@@ -19,12 +19,13 @@ from protocol.pwm import PwmCommand
 from protocol.wire_format import WireFormat
 
 from .autopilot import Autopilot, Pilot
+from .commands import SetpointCommand
 from .control.loop import ControlLoop
 from .control.lqr import design_for_controller
 from .control.predictor import StatePredictor
 from .links.registry import LinkRequest, OpenedLink, SimVehicle, open_link
 from .loop_timing import LoopTimer
-from .offboard import OffboardAutopilot, SetpointCommand
+from .offboard import OffboardAutopilot
 from .result import session_result
 from .session import FlightSession
 from .teleop.gimbal import GimbalAim
@@ -66,6 +67,8 @@ class FlightSpec:
         Predict over the link's known delay.
     debug_cut : bool
         Put the debug cut switch under the link.
+    signing_key : Path or None
+        MAVLink signing key file.
     teleop : TeleopConfig or None
     """
 
@@ -82,6 +85,7 @@ class FlightSpec:
     controller: str = "lqr"
     latency_comp: bool = True
     debug_cut: bool = False
+    signing_key: Path | None = None
     teleop: TeleopConfig | None = field(default=None, compare=False)
 
 
@@ -133,7 +137,8 @@ class Flight:
         if tlog is None:
             return None
         out = {"tlog": str(tlog)}
-        for key, suffix in (("traffic", "serial.log"), ("quadsim", "quadsim.log")):
+        for key, suffix in (("traffic", "serial.log"), ("mavlink", "mavlink.tlog"),
+                            ("quadsim", "quadsim.log")):
             path = tlog.with_name(f"{tlog.stem}.{suffix}")
             if path.exists():
                 out[key] = str(path)
@@ -174,7 +179,8 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
     params = params if params is not None else load_preset(spec.preset)
     opened = open_link(spec.url, LinkRequest(
         params=params, fmt=spec.fmt, baud=spec.baud, sim=spec.sim,
-        log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut))
+        log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut,
+        signing_key=spec.signing_key))
     try:
         if pilot is None:
             aim = GimbalAim(opened.gimbal) if opened.gimbal is not None else None

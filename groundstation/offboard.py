@@ -6,12 +6,11 @@ an autopilot on board only needs the set-point.  :class:`OffboardAutopilot` answ
 reported state with a :class:`SetpointCommand`: the pilot's position, velocity and heading
 target, its command (arm, disarm, kill) and the camera's aim, which the vehicle's link encodes
 in its own protocol (MAVLink's SET_POSITION_TARGET_LOCAL_NED, COMMAND_LONG and the gimbal
-manager's commands).
+manager's commands).  (:class:`SetpointCommand` lives in :mod:`groundstation.commands`, below
+the links that carry it.)
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,33 +19,8 @@ from protocol.preset import VehicleParams
 from protocol.state_packets import StateSample
 
 from .autopilot import Pilot
+from .commands import SetpointCommand
 from .control.loop import state_from_sample
-
-
-@dataclass(frozen=True)
-class SetpointCommand:
-    """Where the vehicle should be now, and what else it is told.
-
-    Attributes
-    ----------
-    pos_ned_m : tuple of 3 float or None
-        Position target in the vehicle's local NED frame; None: no set-point (motors off, or
-        the vehicle holds by itself).
-    vel_ned_m_s : tuple of 3 float or None
-        Velocity feed-forward.
-    yaw_rad : float or None
-        Heading target.
-    command : str
-        ``none``, ``arm``, ``disarm`` or ``kill``.
-    gimbal_deg : tuple of (float, float) or None
-        Camera pitch (up positive) and heading relative to the vehicle, deg; None: unchanged.
-    """
-
-    pos_ned_m: tuple[float, float, float] | None
-    vel_ned_m_s: tuple[float, float, float] | None
-    yaw_rad: float | None
-    command: str = "none"
-    gimbal_deg: tuple[float, float] | None = None
 
 
 class OffboardAutopilot:

@@ -78,6 +78,9 @@ def register(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
     p.add_argument("--realtime", action="store_true",
                    help="embedded vehicle: pace to the wall clock (default: lockstep)")
+    p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                   help="MAVLink: sign what is sent and accept only signed packets (a file "
+                        "of 64 hex characters, or a passphrase)")
     p.add_argument("--peer-timeout", type=positive_float, default=DEFAULT_PEER_TIMEOUT_S,
                    metavar="S", help="give up if the vehicle says nothing for this long "
                                      f"(default {DEFAULT_PEER_TIMEOUT_S:g})")
@@ -149,7 +152,8 @@ def flight_spec(args: argparse.Namespace, *, default_url: str, log_path: Path | 
         sim=SimVehicle(preset=args.preset, seed=args.seed, loss=args.loss or "none",
                        estimator=args.estimator),
         realtime=args.realtime, script=args.key_script, duration_s=args.duration,
-        peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut)
+        peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut,
+        signing_key=args.signing_key)
 
 
 def fly_headless(args: argparse.Namespace) -> int:

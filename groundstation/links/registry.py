@@ -90,6 +90,8 @@ class LinkRequest:
         A simulated vehicle in this process paces itself to the wall clock.
     debug_cut : bool
         Put a switch under the link that can cut it (the TUI's F9).
+    signing_key : Path or None
+        A MAVLink signing key (file of 64 hex characters, or a passphrase file).
     """
 
     params: VehicleParams
@@ -99,6 +101,7 @@ class LinkRequest:
     log_path: Path | None = None
     realtime: bool = False
     debug_cut: bool = False
+    signing_key: Path | None = None
 
     def sibling_log(self, suffix: str) -> Path | None:
         """``FLIGHT.<suffix>`` beside the telemetry log (None without one)."""
@@ -278,3 +281,6 @@ register(LinkKind("pty", ("pty",), "groundstation.sim.quadsim_child:open_quadsim
                   "the embedded drone as a quadsim child process on a pty"))
 register(LinkKind("embedded", ("embedded",), "groundstation.sim.embedded_link:open_embedded",
                   "the embedded drone in this process, on the simulation clock"))
+register(LinkKind("mavlink", ("mavlink", "udpin", "udpout"),
+                  "groundstation.links.mavlink_open:open_mavlink",
+                  "a MAVLink 2 vehicle on UDP", keep_scheme=True))
