@@ -14,8 +14,11 @@ from textual.widgets import Static
 from protocol.frames import rot_body_to_ned
 
 from ..teleop.modes import AIRBORNE, Mode
+from .link_panel import render_link
 from .snapshot import FlightSnapshot
 from .track_plot import render_track, scale_label
+
+__all__ = ["render_link"]
 
 MODE_STYLE = {
     Mode.DISARMED: "bold white on grey23", Mode.ARMED: "bold black on yellow",
@@ -131,50 +134,6 @@ def render_motors(snap: FlightSnapshot, width: int) -> Text:
     else:
         t.append(f"PWM {lo}-{hi} us", "dim")
     return t
-
-
-def render_link(snap: FlightSnapshot) -> Text:
-    h = snap.health
-    t = Text(no_wrap=True, overflow="crop")
-    if h.link_lost or snap.link_cut and h.status != "up":
-        t.append(" LINK LOST " + (" (cut) " if snap.link_cut else " "), "bold white on red")
-    elif h.status == "up":
-        t.append(" link up ", "bold black on green")
-    else:
-        t.append(" waiting for the drone ", "bold black on yellow")
-    t.append("\n")
-    t.append_text(_failsafe_line(snap))  # second: still visible on a small screen
-    t.append("\n")
-    loss = "n/a" if h.loss_pct is None else f"{h.loss_pct:.1f} %"
-    rtt = "n/a" if h.rtt_ms is None else f"{h.rtt_ms:.0f} ms"
-    age = "n/a" if h.ack_age_ms is None else f"{h.ack_age_ms:.0f} ms"
-    t.append(f"state    {h.state_rate_hz:6.1f} /s\n")
-    t.append(f"loss     {loss:>8}\n", "red" if h.loss_pct and h.loss_pct >= 5 else "")
-    t.append(f"rtt      {rtt:>8}\n")
-    t.append(f"ack age  {age:>8}\n")
-    t.append(f"crc err  {h.crc_errors:>8}\n", "red" if h.crc_errors else "")
-    t.append(f"resyncs  {h.serial_resyncs:>4} ser {h.mcu_resyncs or 0:>3} mcu\n")
-    acked = "n/a" if h.acked is None else str(h.acked)
-    t.append(f"sent {h.sent} acked {acked}", "dim")
-    if snap.timing and snap.timing.get("interval_ms"):
-        iv, cp = snap.timing["interval_ms"], snap.timing["compute_ms"]
-        t.append(f"\nloop {iv['p50']:.1f} ms p99 {iv['p99']:.1f} max {iv['max']:.0f}; "
-                 f"ctrl {cp['p50']:.2f} ms", "dim")
-    return t
-
-
-def _failsafe_line(snap: FlightSnapshot) -> Text:
-    h = snap.health
-    if h.failsafe:
-        return Text("failsafe DRONE IN FAILSAFE", "bold white on red")
-    left = h.failsafe_countdown_s
-    if left is None:
-        return Text("failsafe  no PWM yet", "dim")
-    if left == 0.0:
-        return Text("failsafe  0.00 s: motors OFF", "bold red")
-    if left < 0.45:  # answers have stalled: the drone's timer is running down
-        return Text(f"failsafe in {left:4.2f} s", "bold yellow")
-    return Text(f"failsafe  ok ({left:.2f} s)", "green")
 
 
 def render_events(snap: FlightSnapshot, height: int) -> Text:

@@ -10,8 +10,10 @@ from groundstation.cli.main import main
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["fly", "--mavlink", "udpin:127.0.0.1:14550"], "no vehicle link for mavlink:"),
-    (["fly", "--headless", "--mavlink", "udpin:127.0.0.1:14550"], "no vehicle link for mavlink:"),
+    (["fly", "--mavlink", "udpin:nowhere"], "is udpin:HOST:PORT or udpout:HOST:PORT"),
+    (["fly", "--headless", "--mavlink", "tcp:127.0.0.1:5760"], "is udpin:HOST:PORT or"),
+    (["fly", "--headless", "--mavlink", "udpin:127.0.0.1:0", "--peer-timeout", "0.3"],
+     "no answer from MAVLink vehicle on udpin:127.0.0.1:0 within 0.3 s"),
     (["fly", "--link", "ideal"], "--link ideal is for --headless"),
     (["fly", "--serial", "loop://", "--loss", "iid:p=0.1"], "--loss sets the embedded drone"),
     (["fly", "--headless", "--serial", "loop://", "--loss", "iid:p=0.1"], "--loss sets"),
@@ -23,6 +25,7 @@ def test_refused_in_one_line_with_no_log_left(capsys, tmp_path, monkeypatch, arg
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err and words in err
     assert not (tmp_path / "runs").exists()          # no log started for a refused flight
+    # (a headless flight keeps no log unless asked; the TUI's refused start deletes its own)
 
 
 def test_a_refused_flight_leaves_the_logs_already_there_alone(capsys, tmp_path):
