@@ -65,8 +65,8 @@ def test_a_missing_port_is_one_line_and_exit_2(capsys):
 
 
 def test_a_link_nobody_has_built_is_one_line_and_exit_2(capsys):
-    assert main(["fly", "--headless", "--mavlink", "udpin:127.0.0.1:14550", "--keys", "t"]) == 2
-    assert "no vehicle link for mavlink:" in one_line_error(capsys)
+    assert main(["fly", "--headless", "--serial", "tcp:127.0.0.1:5760", "--keys", "t"]) == 2
+    assert "no vehicle link for tcp:" in one_line_error(capsys)
 
 
 def test_the_flight_gets_the_parsed_arguments(monkeypatch, capsys):

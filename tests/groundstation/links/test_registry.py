@@ -23,6 +23,8 @@ from tests.groundstation.links import double_link
     ("pty:", "pty", ""),
     ("embedded:ideal", "embedded", "ideal"),
     ("embedded:", "embedded", ""),
+    ("udpin:127.0.0.1:14550", "mavlink", "udpin:127.0.0.1:14550"),
+    ("mavlink:udpout:10.0.0.2:14550", "mavlink", "mavlink:udpout:10.0.0.2:14550"),
 ])
 def test_urls_resolve_to_their_kind_and_target(url, kind, target):
     found, rest = registry.resolve(url)
@@ -31,9 +33,9 @@ def test_urls_resolve_to_their_kind_and_target(url, kind, target):
 
 def test_an_unknown_scheme_is_one_line_naming_the_known_ones():
     with pytest.raises(ConfigError) as err:
-        registry.resolve("udpin:127.0.0.1:14550")
+        registry.resolve("tcp:127.0.0.1:5760")
     text = str(err.value)
-    assert "no vehicle link for udpin:" in text and "embedded:" in text and "\n" not in text
+    assert "no vehicle link for tcp:" in text and "udpin:" in text and "embedded:" in text and "\n" not in text
 
 
 def test_a_scheme_cannot_be_taken_twice():
