@@ -1,9 +1,17 @@
-"""``quadsim``: run a simulated vehicle alone, its serial side on a pty, a TCP port or a serial URL.
+"""``quadsim``: run a simulated vehicle alone: the Arduino drone's serial side on a pty, a TCP
+port or a serial URL, or the Pixhawk's MAVLink side on UDP.
 
     quadsim --vehicle arduino [--preset kth] [--pty | --serial URL | --tcp PORT] [--loss MODEL]
             [--format binary|ascii] [--data-rate 250k|1M|2M] [--seed N] [--failsafe-timeout S]
             [--baud N] [--serial-error-rate P] [--pwm-key FILE] [--realtime|--lockstep]
             [--duration S]
+    quadsim --vehicle pixhawk [--preset borgwarner] [--mavlink udpout:HOST:PORT | udpin:HOST:PORT]
+            [--signing-key FILE] [--estimator kf|truth] [--seed N] [--realtime|--lockstep]
+            [--duration S]
+
+The Pixhawk sends to ``udpout:127.0.0.1:14550`` by default and answers whoever sends to it; its
+first stdout line is ``udp:HOST:PORT``, the address it receives on (``udpin:127.0.0.1:0`` lets
+the system choose the port).
 
 Real time (the default): the first line on stdout is what the peer opens (the pty path, or the
 ``socket://`` URL), flushed; the vehicle starts on the ground, disarmed, and runs until
@@ -36,18 +44,28 @@ from protocol.errors import ConfigError
 from protocol.wire_format import WireFormat
 
 VEHICLES = ("arduino", "pixhawk")
+#: Each vehicle's preset when --preset is not given.
+DEFAULT_PRESETS = {"arduino": "kth", "pixhawk": "borgwarner"}
+DEFAULT_MAVLINK = "udpout:127.0.0.1:14550"
 
 
 def build_parser() -> OneLineParser:
     p = OneLineParser(prog="quadsim", description="Run a simulated vehicle alone, its serial side "
                 "exposed to a ground station in another process.")
     p.add_argument("--vehicle", choices=VEHICLES, default="arduino")
-    p.add_argument("--preset", default="kth", help="vehicle preset name or TOML file")
+    p.add_argument("--preset", default=None, help="vehicle preset name or TOML file "
+                   "(default: kth for arduino, borgwarner for pixhawk)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="expose a pty (the default)")
     where.add_argument("--serial", metavar="URL", help="connect to a pyserial URL or port")
     where.add_argument("--tcp", metavar="PORT", type=port,
                        help="listen on 127.0.0.1:PORT for one client (socket://); 0 = any")
+    p.add_argument("--mavlink", metavar="URL", default=None,
+                   help="pixhawk: udpout:HOST:PORT (default udpout:127.0.0.1:14550) or "
+                        "udpin:HOST:PORT; whoever sends to it is answered")
+    p.add_argument("--signing-key", type=Path, metavar="FILE",
+                   help="pixhawk: MAVLink 2 signing key: 64 hex characters, or a passphrase "
+                        "(hashed with SHA-256 as MAVProxy's 'signing setup' does)")
     p.add_argument("--loss", default="none", metavar="MODEL",
                    help="air loss model: none | iid:p=P | ber:B | ge:p_good=..,p_bad=..,"
                         "good_ms=..,bad_ms=..")
@@ -90,9 +108,13 @@ def read_key_file(path: Path) -> bytes:
 
 
 def _check(args: argparse.Namespace) -> None:
+    if args.preset is None:
+        args.preset = DEFAULT_PRESETS[args.vehicle]
     if args.vehicle == "pixhawk":
-        raise UsageError("quadsim: the pixhawk vehicle is not available yet (it has no MAVLink "
-                         "side so far); use --vehicle arduino")
+        _check_pixhawk(args)
+    elif args.mavlink is not None or args.signing_key is not None:
+        raise UsageError("quadsim: --mavlink and --signing-key are for --vehicle pixhawk (the "
+                         "arduino vehicle's side is serial)")
     if args.lockstep:
         if args.duration is None:
             raise UsageError("quadsim: --lockstep needs --duration")
@@ -103,7 +125,30 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError("quadsim: --pwm-key needs --format binary")
 
 
+def _check_pixhawk(args: argparse.Namespace) -> None:
+    if args.pty or args.serial or args.tcp is not None or args.pwm_key is not None:
+        raise UsageError("quadsim: the pixhawk vehicle speaks MAVLink over UDP (--mavlink); "
+                         "--pty/--serial/--tcp/--pwm-key are for --vehicle arduino")
+    if args.estimator not in ("kf", "truth"):
+        raise UsageError("quadsim: the pixhawk vehicle reports its estimate (kf) or the "
+                         "truth (truth)")
+    if args.lockstep and args.mavlink is not None:
+        raise UsageError("quadsim: --lockstep runs the vehicle alone; it cannot bridge a "
+                         "real-time peer (drop --mavlink)")
+    if args.mavlink is not None:
+        from firmware_sim.realtime import parse_udp_url
+
+        try:
+            parse_udp_url(args.mavlink)
+        except ValueError as exc:
+            raise UsageError(f"quadsim: --mavlink: {exc}") from None
+
+
 def _build(args: argparse.Namespace):
+    if args.vehicle == "pixhawk":
+        from firmware_sim.pixhawk.run import build_pixhawk
+
+        return build_pixhawk(args)
     from firmware_sim.radio import parse_loss
     from firmware_sim.scheduler import Scheduler
     from firmware_sim.vehicle import ArduinoVehicle
@@ -158,6 +203,10 @@ def summary_line(stats: dict, report) -> str:
 def _run(args: argparse.Namespace) -> int:
     from firmware_sim import realtime
 
+    if args.vehicle == "pixhawk" and not args.lockstep:
+        from firmware_sim.pixhawk.run import run_pixhawk_realtime
+
+        return run_pixhawk_realtime(args)
     scheduler, vehicle = _build(args)
     if args.lockstep:
         scheduler.run_until(round(args.duration * 1e6))

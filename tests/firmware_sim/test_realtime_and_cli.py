@@ -119,7 +119,8 @@ def test_lockstep_prints_the_vehicle_stats_as_json(capsys):
 
 
 @pytest.mark.parametrize("argv, text", [
-    (["--vehicle", "pixhawk"], "pixhawk vehicle is not available yet"),
+    (["--vehicle", "pixhawk", "--pty"], "pixhawk vehicle speaks MAVLink over UDP"),
+    (["--mavlink", "udpout:127.0.0.1:14550"], "are for --vehicle pixhawk"),
     (["--lockstep", "--duration", "1", "--pty"], "cannot bridge"),
     (["--failsafe-timeout", "0"], "must be > 0"),
     (["--baud", "12"], "must be >= 300 and <= 4000000"),

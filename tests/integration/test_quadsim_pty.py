@@ -142,7 +142,7 @@ def test_tcp_bridge_for_a_socket_url_and_sigint():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--vehicle", "pixhawk"], "not available yet"),
+    (["--vehicle", "pixhawk", "--mavlink", "tcp:127.0.0.1:5760"], "not a UDP endpoint"),
     (["--data-rate", "5M"], "invalid choice"),
     (["--loss", "iid:p=2"], "--loss"),
     (["--lockstep"], "--lockstep needs --duration"),
