@@ -63,6 +63,9 @@ class DatagramEndpoint:
         """Call ``callback()`` whenever a datagram lands here (after it is readable)."""
         self._listeners.append(callback)
 
+    def close(self) -> None:
+        """Nothing to release: the pipe is memory (a datagram transport's last call)."""
+
     def _land(self, datagram: bytes) -> None:
         self._inbox.append(datagram)
         self.received += 1

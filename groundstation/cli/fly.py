@@ -55,8 +55,9 @@ def register(subparsers) -> None:
     p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default=None,
                    help="pin the state/PWM wire format (default: follow the peer's heartbeat; "
                         "binary for the embedded drone)")
-    p.add_argument("--link", choices=("ideal", "nrf24"), default=None,
-                   help="embedded vehicle only: the emulated link")
+    p.add_argument("--link", choices=("ideal", "nrf24", "pixhawk"), default=None,
+                   help="embedded vehicle only: the emulated nRF24 link of the KTH drone "
+                        "(default), the ideal link, or a Pixhawk-class drone over MAVLink")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N",
                    help="embedded vehicle only: run seed")
     p.add_argument("--estimator", choices=("kf", "kth-kf", "truth"), default="kf",

@@ -7,7 +7,8 @@ vehicle's newest ATTITUDE, HEARTBEAT, SYS_STATUS, SERVO_OUTPUT_RAW and gimbal at
 every LOCAL_POSITION_NED into a :class:`~protocol.state_packets.StateSample` for the listener.
 Its answer, a :class:`~groundstation.offboard.SetpointCommand`, goes out as MAVLink: the
 position/velocity/heading target as SET_POSITION_TARGET_LOCAL_NED, the pilot's arm, disarm and
-kill as COMPONENT_ARM_DISARM (GUIDED mode first), the camera's aim as
+kill as COMPONENT_ARM_DISARM (GUIDED mode first; NAV_TAKEOFF with the first set-point after
+arming, as an autopilot on the ground waits for it), the camera's aim as
 DO_GIMBAL_MANAGER_PITCHYAW; commands are repeated until the vehicle answers (COMMAND_ACK) or
 does what was asked.  The ground station's own HEARTBEAT goes out at 1 Hz (the vehicle's
 GCS-loss failsafe listens for it), and the streams it needs are requested once the vehicle is
@@ -115,6 +116,7 @@ class MavlinkLink:
         self.sent = self.acked = self.lost_commands = self.denied = 0
         self.setpoints_sent = 0
         self._last_text: str | None = None
+        self._took_off = False
         self._closed = False
 
     # ------------------------------------------------------------------ VehicleLink
@@ -143,8 +145,15 @@ class MavlinkLink:
             self._command(_m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
                           (pitch_deg, yaw_deg, math.nan, math.nan, 0, 0, 0), now_us)
         if command.pos_ned_m is None or not self._armed:
+            self._took_off = False
             return True
         x, y, z = command.pos_ned_m
+        if not self._took_off:
+            # an autopilot on the ground idles in GUIDED until told to take off (to its own
+            # take-off altitude); the pilot's set-points take over from there
+            self._took_off = True
+            self._command(_m.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, math.nan, math.nan, math.nan,
+                                                   math.nan), now_us)
         vx, vy, vz = command.vel_ned_m_s or (0.0, 0.0, 0.0)
         self._put(self.codec.mav.set_position_target_local_ned_encode(
             (now_us // 1000) & 0xFFFFFFFF, VEHICLE_SYSTEM, AUTOPILOT,

@@ -13,18 +13,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from firmware_sim.pixhawk import EstimateNoise, PixhawkVehicle
+from firmware_sim.pixhawk.vehicle import DEFAULT_EPOCH_UNIX_US
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler, Signal, WallPacer, s_to_us
 from firmware_sim.vehicle import ArduinoVehicle
 from protocol.errors import ConfigError
+from protocol.mavlink import SigningKey
 from protocol.preset import VehicleParams
 from protocol.wire_format import WireFormat
 
+from ..commands import SetpointCommand
 from ..control.predictor import ack_payload_delay_s
 from ..links.cut import LinkCut
+from ..links.mavlink_link import MavlinkLink
+from ..links.mavlink_open import mavlink_traffic_log
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
 from ..links.serial_open import open_traffic_log
+from ..teleop.gimbal import GimbalLimits
 from .ideal_link import IdealLink, IdealVehicle
 
 #: How often the ground station's timers run (LINK LOST, heartbeats, keys) besides the polls
@@ -153,6 +160,24 @@ def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
                       closers=[traffic.close] if traffic is not None else [])
 
 
+def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, scheduler: Scheduler,
+                  pacer: WallPacer | None) -> OpenedLink:
+    """The Pixhawk-class vehicle over MAVLink, its datagrams carried in memory."""
+    signing = SigningKey.read(request.signing_key) if request.signing_key else None
+    noise = EstimateNoise.none() if sim.estimator == "truth" else EstimateNoise()
+    vehicle = PixhawkVehicle(scheduler, request.params, seed=sim.seed, signing=signing,
+                             state12=sim.state12, airborne=sim.state12 is not None,
+                             noise=noise)
+    traffic = mavlink_traffic_log(request)
+    link = MavlinkLink(vehicle.host, signing=signing, epoch_us=DEFAULT_EPOCH_UNIX_US,
+                       traffic=traffic)
+    return OpenedLink(link, f"embedded Pixhawk ({request.params.name}, MAVLink"
+                            f"{', signed' if signing else ''})",
+                      LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer),
+                      command_delay_cycles=0, vehicle=vehicle, commands=SetpointCommand,
+                      gimbal=GimbalLimits())
+
+
 #: The embedded links, by the target of their ``embedded:`` URL.
-EMBEDDED_LINKS = {"nrf24": _open_nrf24, "ideal": _open_ideal}
+EMBEDDED_LINKS = {"nrf24": _open_nrf24, "ideal": _open_ideal, "pixhawk": _open_pixhawk}
 LINKS = tuple(EMBEDDED_LINKS)
