@@ -195,8 +195,8 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
         opened.close()
         raise
     realtime = opened.clock.realtime
-    timer = LoopTimer(params.rates.mcu_period_us, clock_ns=opened.clock.clock_ns) \
-        if realtime else None
+    period_us = opened.state_period_us or params.rates.mcu_period_us
+    timer = LoopTimer(period_us, clock_ns=opened.clock.clock_ns) if realtime else None
     ground_z_m = pilot.config.ground_z_m if isinstance(pilot, TeleopPilot) else 0.0
     session = FlightSession(opened.link, autopilot, pilot, spec.script,
                             duration_s=spec.duration_s,

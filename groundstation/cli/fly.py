@@ -52,6 +52,7 @@ def register(subparsers) -> None:
     p.add_argument("--baud", type=baud_rate, default=115200, metavar="N",
                    help="serial line rate (default 115200)")
     add_preset_option(p)
+    p.set_defaults(preset=None)  # per vehicle: kth, or borgwarner for the Pixhawk
     p.add_argument("--format", dest="fmt", choices=("binary", "ascii"), default=None,
                    help="pin the state/PWM wire format (default: follow the peer's heartbeat; "
                         "binary for the embedded drone)")
@@ -98,6 +99,12 @@ def run(args: argparse.Namespace) -> int:
     return fly_headless(args)
 
 
+#: The preset each embedded vehicle flies unless ``--preset`` says otherwise.
+DEFAULT_PRESETS = {"pixhawk": "borgwarner"}
+#: What the TUI starts for ``--link``: the embedded drone as a child process.
+TUI_CHILD_LINKS = {"nrf24": "pty:", "pixhawk": "quadsim-pixhawk:"}
+
+
 def tui_spec(args: argparse.Namespace) -> FlightSpec:
     """The flight the TUI flies for these options; refuses what it cannot fly."""
     from ..telemetry.recorder import default_log_path
@@ -106,7 +113,12 @@ def tui_spec(args: argparse.Namespace) -> FlightSpec:
         raise ConfigError("the TUI flies the embedded drone over its emulated nRF24 link "
                           "(quadsim); --link ideal is for --headless flights", key="--link")
     log_path = Path(args.log) if args.log else default_log_path()
-    return flight_spec(args, default_url="pty:", log_path=log_path, debug_cut=True)
+    if args.serial is None and args.mavlink is None:
+        # the embedded vehicles as child processes, flown over a pty or UDP as hardware is
+        url = TUI_CHILD_LINKS[args.link or "nrf24"]
+    else:
+        url = vehicle_url(args, "")
+    return flight_spec(args, url=url, log_path=log_path, debug_cut=True)
 
 
 def fly_tui(args: argparse.Namespace) -> int:
@@ -145,12 +157,13 @@ def vehicle_url(args: argparse.Namespace, default_url: str) -> str:
     return default_url
 
 
-def flight_spec(args: argparse.Namespace, *, default_url: str, log_path: Path | None,
+def flight_spec(args: argparse.Namespace, *, url: str, log_path: Path | None,
                 debug_cut: bool = False) -> FlightSpec:
-    """The :class:`FlightSpec` of ``quadgs fly`` options."""
+    """The :class:`FlightSpec` of ``quadgs fly`` options, flying ``url``."""
+    preset = args.preset or DEFAULT_PRESETS.get(args.link, "kth")
     return FlightSpec(
-        url=vehicle_url(args, default_url), preset=args.preset, fmt=args.fmt, baud=args.baud,
-        sim=SimVehicle(preset=args.preset, seed=args.seed, loss=args.loss or "none",
+        url=url, preset=preset, fmt=args.fmt, baud=args.baud,
+        sim=SimVehicle(preset=preset, seed=args.seed, loss=args.loss or "none",
                        estimator=args.estimator),
         realtime=args.realtime, script=args.key_script, duration_s=args.duration,
         peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut,
@@ -161,7 +174,7 @@ def fly_headless(args: argparse.Namespace) -> int:
     """A scripted flight without a screen; prints/writes the result, returns the exit status."""
     from ..flight import build_flight
 
-    spec = flight_spec(args, default_url="embedded:nrf24",
+    spec = flight_spec(args, url=vehicle_url(args, "embedded:nrf24"),
                        log_path=Path(args.log) if args.log else None)
     flight = build_flight(spec)
     if flight.clock.realtime:

@@ -71,6 +71,11 @@ class UdpTransport:
     def fileno(self) -> int:
         return self._sock.fileno()
 
+    @property
+    def port(self) -> int:
+        """The local port (the one the system chose for ``udpin:HOST:0``)."""
+        return self._sock.getsockname()[1]
+
     def send(self, data: bytes) -> bool:
         """Send one datagram to the peer; False if there is none yet or the OS refused."""
         if self.peer is None:

@@ -44,6 +44,8 @@ RETRY_US = 500_000
 MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
               9: "LAND", 16: "POSHOLD"}
 GUIDED = 4
+#: The state stream's period (LOCAL_POSITION_NED at 50 Hz), µs.
+STATE_PERIOD_US = 20_000
 #: Streams requested from the vehicle, message id -> Hz.
 STREAMS_HZ = {_m.MAVLINK_MSG_ID_ATTITUDE: 50, _m.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 50,
               _m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10, _m.MAVLINK_MSG_ID_SYS_STATUS: 1,
@@ -143,7 +145,8 @@ class MavlinkLink:
         if command.gimbal_deg is not None:
             pitch_deg, yaw_deg = command.gimbal_deg
             self._command(_m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
-                          (pitch_deg, yaw_deg, math.nan, math.nan, 0, 0, 0), now_us)
+                          (pitch_deg, yaw_deg, math.nan, math.nan, 0, 0, 0), now_us,
+                          latest=True)
         if command.pos_ned_m is None or not self._armed:
             self._took_off = False
             return True
@@ -306,12 +309,20 @@ class MavlinkLink:
             self._command(_m.MAV_CMD_COMPONENT_ARM_DISARM, (0, force, 0, 0, 0, 0, 0), now_us)
 
     def _command(self, command: int, params: tuple, now_us: int, *, key: int | None = None,
-                 target: int = AUTOPILOT) -> None:
+                 target: int = AUTOPILOT, latest: bool = False) -> None:
         """Send a COMMAND_LONG unless the same one is waiting for its answer or went out
-        less than :data:`RETRY_US` ago (the pilot asks every cycle until it is done)."""
+        less than :data:`RETRY_US` ago (the pilot asks every cycle until it is done).
+
+        ``latest``: new parameters supersede the ones still waiting (the camera's newest aim
+        goes out at once, and is the one repeated)."""
         key = command if key is None else (command << 16) | key
+        waiting = self._pending.get(key)
+        if latest and waiting is not None and waiting.params != params:
+            waiting.params = params
+            self._send_command(waiting, now_us)
+            return
         last = self._last_sent_us.get(key)
-        if key in self._pending or last is not None and now_us - last < RETRY_US:
+        if waiting is not None or last is not None and now_us - last < RETRY_US and not latest:
             return
         self._last_sent_us[key] = now_us
         pending = _Pending(command, params, target, now_us)

@@ -17,7 +17,7 @@ from ..commands import SetpointCommand
 from ..realtime import WallClock
 from ..teleop.gimbal import GimbalLimits
 from .datagram import UdpTransport
-from .mavlink_link import MavlinkLink
+from .mavlink_link import STATE_PERIOD_US, MavlinkLink
 from .registry import LinkRequest, OpenedLink
 
 
@@ -31,15 +31,26 @@ def open_mavlink(url: str, request: LinkRequest) -> OpenedLink:
         A malformed URL, a port that cannot be bound, a key file that cannot be read.
     """
     target = url.removeprefix("mavlink:")
-    signing = SigningKey.read(request.signing_key) if request.signing_key else None
     transport = UdpTransport(target)
+    try:
+        return mavlink_link_on(transport, request, label=f"MAVLink vehicle on {target}")
+    except BaseException:
+        transport.close()
+        raise
+
+
+def mavlink_link_on(transport: UdpTransport, request: LinkRequest, *,
+                    label: str) -> OpenedLink:
+    """A MAVLink link on an open UDP transport, on the wall clock (also the quadsim child's)."""
+    signing = SigningKey.read(request.signing_key) if request.signing_key else None
     clock = WallClock()
     traffic = mavlink_traffic_log(request)
     link = MavlinkLink(transport, signing=signing,
                        epoch_us=time.time_ns() // 1000 - clock.now_us(), traffic=traffic)
-    return OpenedLink(link, f"MAVLink vehicle on {target}{' (signed)' if signing else ''}",
-                      clock, command_delay_cycles=0, input_fds=[transport.fileno()],
-                      commands=SetpointCommand, gimbal=GimbalLimits())
+    return OpenedLink(link, f"{label}{' (signed)' if signing else ''}", clock,
+                      command_delay_cycles=0, input_fds=[transport.fileno()],
+                      commands=SetpointCommand, gimbal=GimbalLimits(),
+                      state_period_us=STATE_PERIOD_US)
 
 
 def mavlink_traffic_log(request: LinkRequest):

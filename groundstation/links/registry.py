@@ -160,6 +160,9 @@ class OpenedLink:
         computes them) or set-points (``SetpointCommand``, the vehicle flies itself).
     gimbal : GimbalLimits or None
         The vehicle's camera gimbal, when it has one.
+    state_period_us : int or None
+        How often the vehicle reports its state (None: the preset's MCU period), for the
+        loop timing's late cycles.
     """
 
     link: VehicleLink
@@ -175,6 +178,7 @@ class OpenedLink:
     input_fds: list[int] = field(default_factory=list)
     commands: type = PwmCommand
     gimbal: object | None = None
+    state_period_us: int | None = None
 
     def close(self) -> None:
         """Close the link, then everything else it holds (each step runs even if one
@@ -281,6 +285,9 @@ register(LinkKind("pty", ("pty",), "groundstation.sim.quadsim_child:open_quadsim
                   "the embedded drone as a quadsim child process on a pty"))
 register(LinkKind("embedded", ("embedded",), "groundstation.sim.embedded_link:open_embedded",
                   "the embedded drone in this process, on the simulation clock"))
+register(LinkKind("quadsim-pixhawk", ("quadsim-pixhawk",),
+                  "groundstation.sim.quadsim_child:open_quadsim_pixhawk",
+                  "the Pixhawk-class drone as a quadsim child process, MAVLink on UDP"))
 register(LinkKind("mavlink", ("mavlink", "udpin", "udpout"),
                   "groundstation.links.mavlink_open:open_mavlink",
                   "a MAVLink 2 vehicle on UDP", keep_scheme=True))

@@ -26,7 +26,7 @@ from protocol.wire_format import WireFormat
 from ..commands import SetpointCommand
 from ..control.predictor import ack_payload_delay_s
 from ..links.cut import LinkCut
-from ..links.mavlink_link import MavlinkLink
+from ..links.mavlink_link import STATE_PERIOD_US, MavlinkLink
 from ..links.mavlink_open import mavlink_traffic_log
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
@@ -175,7 +175,7 @@ def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedu
                             f"{', signed' if signing else ''})",
                       LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer),
                       command_delay_cycles=0, vehicle=vehicle, commands=SetpointCommand,
-                      gimbal=GimbalLimits())
+                      gimbal=GimbalLimits(), state_period_us=STATE_PERIOD_US)
 
 
 #: The embedded links, by the target of their ``embedded:`` URL.

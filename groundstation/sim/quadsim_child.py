@@ -24,6 +24,8 @@ from protocol.errors import ConfigError
 from protocol.wire_format import WireFormat
 
 from ..control.predictor import ack_payload_delay_s
+from ..links.datagram import UdpTransport
+from ..links.mavlink_open import mavlink_link_on
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_open import serial_link_on
 
@@ -72,6 +74,50 @@ def open_quadsim_pty(target: str, request: LinkRequest) -> OpenedLink:
         child.stop()
         raise
     opened.predictor_delay_s = ack_payload_delay_s(request.params, fmt, sim.data_rate)
+    opened.closers.append(child.stop)
+    opened.summary = child.summary
+    opened.vehicle_process = child
+    return opened
+
+
+def open_quadsim_pixhawk(target: str, request: LinkRequest) -> OpenedLink:
+    """Start ``quadsim --vehicle pixhawk`` sending MAVLink to a UDP port of ours, and fly it.
+
+    The ground station listens on a free loopback port (``udpin:127.0.0.1:P``) and the child
+    sends there (``udpout:127.0.0.1:P``), exactly as with a real autopilot's telemetry link.
+
+    Raises
+    ------
+    ConfigError
+        Options a child cannot take, or the child did not start.
+    """
+    if target:
+        raise ConfigError(f"quadsim-pixhawk: takes no target, got {target!r}", key="--link")
+    sim = request.sim or SimVehicle()
+    if sim.state12 is not None or sim.cut_link_at_s is not None:
+        raise ConfigError("a quadsim child starts on the ground: no start state or link cut",
+                          key="--link")
+    transport = UdpTransport("udpin:127.0.0.1:0")
+    port = transport.port
+    argv = [sys.executable, "-m", "firmware_sim.cli", "--vehicle", "pixhawk", "--preset",
+            str(sim.preset), "--seed", str(sim.seed), "--estimator",
+            "truth" if sim.estimator == "truth" else "kf",
+            "--mavlink", f"udpout:127.0.0.1:{port}"]
+    if request.signing_key is not None:
+        argv += ["--signing-key", str(request.signing_key)]
+    try:
+        child = VehicleChild.start(argv, stderr_path=request.sibling_log("quadsim.log"))
+    except BaseException:
+        transport.close()
+        raise
+    try:
+        opened = mavlink_link_on(transport, request,
+                                 label=f"embedded quadsim Pixhawk ({request.params.name}) on "
+                                       f"udpin:127.0.0.1:{port}")
+    except BaseException:
+        transport.close()
+        child.stop()
+        raise
     opened.closers.append(child.stop)
     opened.summary = child.summary
     opened.vehicle_process = child

@@ -85,8 +85,9 @@ class FlightRecorder:
 
     def __call__(self, event: FlightEvent) -> None:
         """The session's listener."""
-        if not self.closed:
-            self._handlers[type(event)](event)
+        handler = self._handlers.get(type(event))
+        if handler is not None and not self.closed:
+            handler(event)  # events it does not log (a vehicle's servo outputs) pass by
 
     def close(self) -> None:
         if not self.closed:

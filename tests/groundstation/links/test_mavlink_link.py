@@ -189,3 +189,16 @@ def test_the_gimbal_quaternion_reads_back_as_pitch_and_yaw():
     cy, sy, cp, sp = math.cos(yaw / 2), math.sin(yaw / 2), math.cos(pitch / 2), math.sin(pitch / 2)
     q = (cy * cp, -sy * sp, cy * sp, sy * cp)
     assert _pitch_yaw_deg(q) == pytest.approx((-30.0, 40.0))
+
+
+def test_a_newer_camera_aim_goes_out_at_once_and_supersedes_the_one_waiting():
+    link, vehicle = rig()
+    vehicle.answer_commands = False
+    run(link, vehicle, 0.1)
+    link.send(SetpointCommand(None, None, None, "none", (-5.0, 0.0)), 100_000)
+    link.send(SetpointCommand(None, None, None, "none", (-10.0, 10.0)), 110_000)
+    run(link, vehicle, 0.8, start_us=115_000)
+    aims = [(c.param1, c.param2) for c in vehicle.commands
+            if c.command == m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW]
+    assert aims[:2] == [(-5.0, 0.0), (-10.0, 10.0)]
+    assert set(aims[2:]) == {(-10.0, 10.0)}                 # the retry repeats the newest
