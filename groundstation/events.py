@@ -90,6 +90,15 @@ class CycleAnswered(FlightEvent):
 
 
 @dataclass(frozen=True)
+class VehicleOrigin(FlightEvent):
+    """Where the vehicle's local NED frame starts (its home), geodetic: deg, deg, m."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+
+
+@dataclass(frozen=True)
 class ServoOutputs(FlightEvent):
     """The motor pulses a vehicle that flies itself reports it is sending, µs."""
 

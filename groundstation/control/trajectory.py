@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -73,6 +74,8 @@ class Ellipse:
     laps: float = 2.0
     yaw_rad: float = 0.0
     _table: tuple = field(init=False, repr=False, compare=False)
+    #: flown from wherever the pilot starts it (a shape, not a place)
+    relative: ClassVar[bool] = True
 
     def __post_init__(self):
         object.__setattr__(self, "_table", self._integrate())

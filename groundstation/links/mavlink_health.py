@@ -37,6 +37,7 @@ class MavlinkLinkHealth(LinkHealth):
     system_status: str | None = None
     denied: int = 0
     setpoints_sent: int = 0
+    aims_sent: int = 0
     packets_received: int = 0
     bad_crc: int = 0
     unsigned_rejected: int = 0

@@ -8,11 +8,13 @@ every LOCAL_POSITION_NED into a :class:`~protocol.state_packets.StateSample` for
 Its answer, a :class:`~groundstation.offboard.SetpointCommand`, goes out as MAVLink: the
 position/velocity/heading target as SET_POSITION_TARGET_LOCAL_NED, the pilot's arm, disarm and
 kill as COMPONENT_ARM_DISARM (GUIDED mode first; NAV_TAKEOFF with the first set-point after
-arming, as an autopilot on the ground waits for it), the camera's aim as
-DO_GIMBAL_MANAGER_PITCHYAW; commands are repeated until the vehicle answers (COMMAND_ACK) or
-does what was asked.  The ground station's own HEARTBEAT goes out at 1 Hz (the vehicle's
-GCS-loss failsafe listens for it), and the streams it needs are requested once the vehicle is
-seen (a real autopilot streams little by default).
+arming, as an autopilot on the ground waits for it), the camera's aim as the gimbal manager's
+GIMBAL_MANAGER_SET_PITCHYAW set-point (at most 20 Hz, repeated every second); commands are
+repeated until the vehicle answers (COMMAND_ACK) or does what was asked.  The ground station's
+own HEARTBEAT goes out at 1 Hz (the vehicle's GCS-loss failsafe listens for it), and the
+streams it needs are requested once the vehicle is seen (a real autopilot streams little by
+default).  The vehicle's home (its local frame's origin, from GLOBAL_POSITION_INT and
+LOCAL_POSITION_NED) is announced once as a :class:`~groundstation.events.VehicleOrigin`.
 
 LINK LOST: no state for ``lost_after_s``.  ``failsafe`` in the samples: the vehicle reports
 MAV_STATE_CRITICAL or EMERGENCY (its failsafe is acting).
@@ -23,12 +25,22 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import pymap3d
+
 from protocol.frames import rot_body_to_ned
 from protocol.mavlink import MavlinkCodec, SigningKey, mavlink_messages
 from protocol.state_packets import sample_from_values
 
 from ..commands import SetpointCommand
-from ..events import FailsafeReported, LinkBack, LinkLost, Notice, PeerSeen, ServoOutputs
+from ..events import (
+    FailsafeReported,
+    LinkBack,
+    LinkLost,
+    Notice,
+    PeerSeen,
+    ServoOutputs,
+    VehicleOrigin,
+)
 from .base import LinkListener, LinkStatus, NullListener
 from .mavlink_health import ACK_TIMEOUT_US, MavlinkLinkHealth
 
@@ -44,6 +56,9 @@ RETRY_US = 500_000
 MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
               9: "LAND", 16: "POSHOLD"}
 GUIDED = 4
+#: The camera's aim: a new one at most this often, the same one again this often, µs.
+AIM_PERIOD_US = 50_000
+AIM_REPEAT_US = 1_000_000
 #: The state stream's period (LOCAL_POSITION_NED at 50 Hz), µs.
 STATE_PERIOD_US = 20_000
 #: Streams requested from the vehicle, message id -> Hz.
@@ -116,9 +131,14 @@ class MavlinkLink:
         self._last_sent_us: dict[int, int] = {}
         self._lost_events = self._recoveries = 0
         self.sent = self.acked = self.lost_commands = self.denied = 0
-        self.setpoints_sent = 0
+        self.setpoints_sent = self.aims_sent = 0
         self._last_text: str | None = None
         self._took_off = False
+        self._aim_deg: tuple[float, float] | None = None
+        self._aim_sent_us: int | None = None
+        self._next_aim_us = 0
+        self._global = None
+        self._origin: VehicleOrigin | None = None
         self._closed = False
 
     # ------------------------------------------------------------------ VehicleLink
@@ -138,15 +158,14 @@ class MavlinkLink:
         self._watch_state_timeout(now_us)
         self._heartbeat_out(now_us)
         self._retry_commands(now_us)
+        self._aim_out(now_us)
 
     def send(self, command: SetpointCommand, now_us: int) -> bool:
         """Send the answer to the newest state (see the module docstring)."""
         self._pilot_command(command.command, now_us)
         if command.gimbal_deg is not None:
-            pitch_deg, yaw_deg = command.gimbal_deg
-            self._command(_m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
-                          (pitch_deg, yaw_deg, math.nan, math.nan, 0, 0, 0), now_us,
-                          latest=True)
+            self._aim_deg = command.gimbal_deg
+            self._aim_sent_us = None            # a new aim goes out as soon as allowed
         if command.pos_ned_m is None or not self._armed:
             self._took_off = False
             return True
@@ -195,7 +214,7 @@ class MavlinkLink:
             else (now_us - self._heartbeat_us) / 1e6,
             mode=None if hb is None else MODE_NAMES.get(hb.custom_mode, str(hb.custom_mode)),
             system_status=None if hb is None else _STATUS_NAMES.get(hb.system_status),
-            denied=self.denied, setpoints_sent=self.setpoints_sent,
+            denied=self.denied, setpoints_sent=self.setpoints_sent, aims_sent=self.aims_sent,
             packets_received=stats.packets, bad_crc=stats.bad_crc,
             unsigned_rejected=stats.unsigned, bad_signature=stats.bad_signature,
             replayed=stats.replayed, signed=self.signed, gimbal_pitch_deg=gimbal_pitch,
@@ -234,6 +253,8 @@ class MavlinkLink:
             self._on_position(msg, now_us)
         elif kind == "SYS_STATUS":
             self._sys_status = msg
+        elif kind == "GLOBAL_POSITION_INT":
+            self._global = msg
         elif kind == "SERVO_OUTPUT_RAW":
             self.listener.on_link_event(ServoOutputs(now_us, (
                 msg.servo1_raw, msg.servo2_raw, msg.servo3_raw, msg.servo4_raw)))
@@ -277,12 +298,23 @@ class MavlinkLink:
             self._failsafe, True, True))
         self._states += 1
         self._arrivals.append(now_us)
+        if self._origin is None and self._global is not None:
+            self._announce_origin(pos, now_us)
         self._last_state_us = now_us
         if self.lost:
             self.lost = False
             self._recoveries += 1
             self.listener.on_link_event(LinkBack(now_us, (now_us - self._lost_since_us) / 1e6))
         self.listener.on_state(sample, now_us)
+
+    def _announce_origin(self, pos, now_us: int) -> None:
+        """The geodetic point of the local frame's origin: the global position less the local
+        one (both of the same instant, near enough at 50 and 10 Hz)."""
+        g = self._global
+        lat, lon, alt = pymap3d.ned2geodetic(-pos.x, -pos.y, -pos.z, g.lat / 1e7, g.lon / 1e7,
+                                             g.alt / 1000.0)
+        self._origin = VehicleOrigin(now_us, float(lat), float(lon), float(alt))
+        self.listener.on_link_event(self._origin)
 
     def _on_ack(self, ack) -> None:
         pending = [key for key, p in self._pending.items() if p.command == ack.command]
@@ -309,20 +341,12 @@ class MavlinkLink:
             self._command(_m.MAV_CMD_COMPONENT_ARM_DISARM, (0, force, 0, 0, 0, 0, 0), now_us)
 
     def _command(self, command: int, params: tuple, now_us: int, *, key: int | None = None,
-                 target: int = AUTOPILOT, latest: bool = False) -> None:
+                 target: int = AUTOPILOT) -> None:
         """Send a COMMAND_LONG unless the same one is waiting for its answer or went out
-        less than :data:`RETRY_US` ago (the pilot asks every cycle until it is done).
-
-        ``latest``: new parameters supersede the ones still waiting (the camera's newest aim
-        goes out at once, and is the one repeated)."""
+        less than :data:`RETRY_US` ago (the pilot asks every cycle until it is done)."""
         key = command if key is None else (command << 16) | key
-        waiting = self._pending.get(key)
-        if latest and waiting is not None and waiting.params != params:
-            waiting.params = params
-            self._send_command(waiting, now_us)
-            return
         last = self._last_sent_us.get(key)
-        if waiting is not None or last is not None and now_us - last < RETRY_US and not latest:
+        if key in self._pending or last is not None and now_us - last < RETRY_US:
             return
         self._last_sent_us[key] = now_us
         pending = _Pending(command, params, target, now_us)
@@ -346,6 +370,22 @@ class MavlinkLink:
                 self.lost_commands += 1
             else:
                 self._send_command(pending, now_us)
+
+    def _aim_out(self, now_us: int) -> None:
+        """The camera's aim as GIMBAL_MANAGER_SET_PITCHYAW (a set-point: no answer): a new aim
+        at most every :data:`AIM_PERIOD_US`, the same one again every :data:`AIM_REPEAT_US`
+        (a lost datagram must not leave the camera where it was)."""
+        if self._aim_deg is None or now_us < self._next_aim_us:
+            return
+        if self._aim_sent_us is not None and now_us - self._aim_sent_us < AIM_REPEAT_US:
+            return
+        pitch_deg, yaw_deg = self._aim_deg
+        self._put(self.codec.mav.gimbal_manager_set_pitchyaw_encode(
+            VEHICLE_SYSTEM, AUTOPILOT, 0, 0, math.radians(pitch_deg), math.radians(yaw_deg),
+            math.nan, math.nan), now_us)
+        self._aim_sent_us = now_us
+        self._next_aim_us = now_us + AIM_PERIOD_US
+        self.aims_sent += 1
 
     def _heartbeat_out(self, now_us: int) -> None:
         if now_us < self._next_heartbeat_us:

@@ -83,9 +83,10 @@ class TeleopPilot:
     ----------
     config : TeleopConfig
     track : object, optional
-        What R flies: anything with ``sample(t_s) -> FlatPoint`` and ``duration_s()``, flown
-        relative to the hover point (its ``sample(0)`` is put there).  The KTH ellipse by
-        default (:attr:`track`).
+        What R flies: anything with ``sample(t_s) -> FlatPoint``, ``duration_s()`` and
+        ``relative``; a relative track is flown from the hover point (its ``sample(0)`` is put
+        there) at the pilot's heading, another as it is.  The KTH ellipse by default
+        (:attr:`track`).
     gimbal : GimbalAim, optional
         For a vehicle with a camera gimbal: the arrow keys and G aim it.
 
@@ -348,6 +349,8 @@ class TeleopPilot:
     def _track_point(self, now_us: int) -> FlatPoint:
         track = self.track
         p = track.sample((now_us - self._track_t0_us) / 1e6)
+        if not track.relative:
+            return p  # a track of places (following a car): flown as it is, with its heading
         offset = self._track_origin - np.asarray(track.sample(0.0).pos_ned_m, float)
         return FlatPoint(np.asarray(p.pos_ned_m, float) + offset, p.vel_ned_m_s,
                          p.acc_ned_m_s2, self.shaper.yaw_rad)

@@ -93,21 +93,21 @@ def test_a_teleop_flight_sets_guided_arms_climbs_on_setpoints_and_the_kill_force
     setpoints = [r for r in vehicle.received if r.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
     assert min(s.z for s in setpoints) < -0.9              # the take-off reference climbed
     assert [(s.target_system, s.target_component) for s in setpoints[:1]] == [(1, 1)]
-    gimbal = [c for c in vehicle.commands if c.command == m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW]
-    assert gimbal[-1].param1 == 5.0 and gimbal[-1].param2 == 0.0  # "up": pitch +5 deg
+    aims = [r for r in vehicle.received if r.get_type() == "GIMBAL_MANAGER_SET_PITCHYAW"]
+    assert math.degrees(aims[-1].pitch) == pytest.approx(5.0)      # "up": pitch +5 deg
+    assert aims[-1].yaw == 0.0 and (aims[-1].target_system, aims[-1].target_component) == (1, 1)
     assert pilot.mode.value == "KILL" and session.end_reason == "script done"
 
 
 def test_commands_are_repeated_until_answered_and_counted_lost_without_an_answer():
     link, vehicle = rig()
     vehicle.answer_commands = False
-    run(link, vehicle, 0.1)
-    link.send(SetpointCommand(None, None, None, "none", (10.0, 0.0)), 100_000)
-    run(link, vehicle, 4.0, start_us=105_000)
-    gimbal = [c for c in vehicle.commands if c.command == m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW]
-    assert len(gimbal) == 3 and [int(c.confirmation) for c in gimbal] == [0, 1, 2]
+    run(link, vehicle, 4.0)
+    intervals = [c for c in vehicle.commands if c.command == m.MAV_CMD_SET_MESSAGE_INTERVAL]
+    # five streams asked for, each three times (the confirmation field counts the tries)
+    assert len(intervals) == 15 and sorted({int(c.confirmation) for c in intervals}) == [0, 1, 2]
     h = link.health(4_000_000)
-    assert h.lost == 6 and h.acked == 0 and h.sent == 3 * 6   # the 5 streams and the gimbal
+    assert h.lost == 5 and h.acked == 0 and h.sent == 15
 
 
 def test_link_lost_and_back_and_the_vehicles_failsafe():
@@ -191,14 +191,15 @@ def test_the_gimbal_quaternion_reads_back_as_pitch_and_yaw():
     assert _pitch_yaw_deg(q) == pytest.approx((-30.0, 40.0))
 
 
-def test_a_newer_camera_aim_goes_out_at_once_and_supersedes_the_one_waiting():
+def test_the_camera_aim_goes_out_at_most_at_20_hz_newest_first_and_again_every_second():
     link, vehicle = rig()
-    vehicle.answer_commands = False
     run(link, vehicle, 0.1)
-    link.send(SetpointCommand(None, None, None, "none", (-5.0, 0.0)), 100_000)
-    link.send(SetpointCommand(None, None, None, "none", (-10.0, 10.0)), 110_000)
-    run(link, vehicle, 0.8, start_us=115_000)
-    aims = [(c.param1, c.param2) for c in vehicle.commands
-            if c.command == m.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW]
-    assert aims[:2] == [(-5.0, 0.0), (-10.0, 10.0)]
-    assert set(aims[2:]) == {(-10.0, 10.0)}                 # the retry repeats the newest
+    for k in range(20):                       # the pilot moves the aim every 5 ms for 0.1 s
+        link.send(SetpointCommand(None, None, None, "none", (-float(k), 0.0)), 105_000 + 5_000 * k)
+        link.poll(105_000 + 5_000 * k)
+    vehicle.step_to(210_000)
+    run(link, vehicle, 2.5, start_us=215_000)
+    aims = [math.degrees(r.pitch) for r in vehicle.received
+            if r.get_type() == "GIMBAL_MANAGER_SET_PITCHYAW"]
+    assert aims[0] == pytest.approx(0.0) and len(aims) <= 6
+    assert aims[-1] == pytest.approx(-19.0) and aims.count(aims[-1]) >= 2   # repeated

@@ -35,7 +35,8 @@ def test_an_unknown_scheme_is_one_line_naming_the_known_ones():
     with pytest.raises(ConfigError) as err:
         registry.resolve("tcp:127.0.0.1:5760")
     text = str(err.value)
-    assert "no vehicle link for tcp:" in text and "udpin:" in text and "embedded:" in text and "\n" not in text
+    assert "no vehicle link for tcp:" in text and "udpin:" in text and "embedded:" in text
+    assert "\n" not in text
 
 
 def test_a_scheme_cannot_be_taken_twice():

@@ -16,6 +16,8 @@ PERIOD_US = 10_000
 class ShortTrack:
     """A 2 s straight line east at 1 m/s, then hold: a cheap stand-in for the ellipse."""
 
+    relative = True
+
     def sample(self, t_s):
         t = min(max(t_s, 0.0), 2.0)
         vel = np.array([0.0, 1.0 if t_s < 2.0 else 0.0, 0.0])
