@@ -88,6 +88,10 @@ class FlightSpec:
     signing_key: Path | None = None
     teleop: TeleopConfig | None = field(default=None, compare=False)
 
+    def build(self) -> Flight:
+        """The flight (:func:`build_flight` with the keyboard's pilot)."""
+        return build_flight(self)
+
 
 @dataclass
 class Flight:

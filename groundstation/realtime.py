@@ -94,6 +94,7 @@ class WallClock:
         self._t0_ns = clock_ns()
         self.gc = GcPacer(clock_ns)
         self._interrupts = 0
+        self._tasks: list[list] = []         # [period_us, due_us, fn]
 
     def now_us(self) -> int:
         """µs since this clock was made (the session's time)."""
@@ -101,6 +102,10 @@ class WallClock:
 
     def attach(self, session) -> None:
         pass  # the loop polls the session itself
+
+    def every(self, period_us: int, fn: Callable[[int], object]) -> None:
+        """Run ``fn(now_us)`` every ``period_us`` of loop time, after the polls."""
+        self._tasks.append([int(period_us), 0, fn])
 
     def run(self, session, *, limit_s: float | None = None,
             service: Callable[[int], None] | None = None,
@@ -127,6 +132,10 @@ class WallClock:
                 session.poll(now_us)
                 if session.done:
                     break
+                for task in self._tasks:
+                    if now_us >= task[1]:
+                        task[1] = now_us + task[0]
+                        task[2](now_us)
                 if service is not None:
                     service(now_us)
                 if limit_us is not None and now_us >= limit_us:

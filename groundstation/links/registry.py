@@ -119,6 +119,10 @@ class FlightClock(Protocol):
     def attach(self, session) -> None:
         """Wire the session's polls to this clock (before the first run)."""
 
+    def every(self, period_us: int, fn) -> None:
+        """Run ``fn(now_us)`` every ``period_us`` of the flight's time (a follow mode's car
+        source, a recorder of figures)."""
+
     def run(self, session, *, limit_s: float | None = None, service=None,
             wake_fds=()) -> None:
         """Poll ``session`` until it is done (or ``limit_s`` of its time has passed);

@@ -84,6 +84,11 @@ class LockstepClock:
         if self.timer_period_us is not None:
             scheduler.every(self.timer_period_us, poll, priority=6, name="gs-timers")
 
+    def every(self, period_us: int, fn: Callable[[int], object]) -> None:
+        """Run ``fn(now_us)`` every ``period_us`` of simulated time (after the vehicle's own
+        events of the same instant)."""
+        self.scheduler.every(int(period_us), fn, priority=7, name="flight-task")
+
     def run(self, session, *, limit_s: float | None = None,
             service: Callable[[int], None] | None = None, wake_fds=()) -> None:
         """Run the vehicle and the session until the session is done or ``limit_s`` (then

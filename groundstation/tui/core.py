@@ -28,7 +28,7 @@ import sys
 from protocol.errors import QuadstackError
 
 from ..events import CycleAnswered, FlightEvent
-from ..flight import FlightSpec, build_flight
+from ..flight import FlightSpec
 from .channel import Channel, ChannelClosed
 from .messages import Finished, Press, QuitNow, SetCut, Started, Update
 from .status import take_status
@@ -102,9 +102,10 @@ def set_link_cut(flight, cut: bool, now_us: int) -> None:
 
 
 def serve(spec: FlightSpec, channel: Channel) -> int:
-    """Build and fly ``spec``, serving the screen on ``channel``; the exit status."""
+    """Build and fly ``spec`` (a FlightSpec, or any plan whose ``build()`` gives a flight: a
+    follow flight), serving the screen on ``channel``; the exit status."""
     try:
-        flight = build_flight(spec)
+        flight = spec.build()
     except QuadstackError as exc:
         channel.send(Finished(None, str(exc)))
         return 2
