@@ -18,10 +18,12 @@ from protocol.cli import EXIT_USAGE, OneLineParser, UsageError, run_cli
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMAND_MODULES = (
     "groundstation.cli.fly",
+    "groundstation.cli.follow",
     "groundstation.cli.sim",
     "groundstation.cli.design",
     "groundstation.cli.decode",
     "groundstation.cli.bench",
+    "groundstation.cli.mission",
 )
 
 __all__ = ["EXIT_USAGE", "OneLineParser", "UsageError", "build_parser", "main"]

@@ -213,12 +213,33 @@ def full_link_figures(sim_s: float = 10.0) -> Iterator[Row]:
     yield "full_link_cost_ratio", ideal / nrf, "ratio"
 
 
+def mission_figures(trials: int = 100) -> Iterator[Row]:
+    """``quadgs mission race``'s throughput: 100 trials of the seven-gate race (AE353, LQG on
+    the mocap observer) with 1 and 2 worker processes, on the ideal and the nRF24 link."""
+    from ..missions import prepare_batch
+    from ..missions.montecarlo import open_executor, run_batch
+
+    for link in ("ideal", "nrf24"):
+        batch = prepare_batch("race", course="ae353-seven-gates", trials=trials, seed=0,
+                              link=link)
+        run_batch(batch.specs[:1])  # warm up this process (the pool's workers fork from it)
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            with open_executor(workers) as executor:
+                results = run_batch(batch.specs, executor)
+            wall_s = time.perf_counter() - t0
+            yield f"mission_race_{link}_{workers}w_trials_per_s", trials / wall_s, "trials/s"
+            yield f"mission_race_{link}_{workers}w_wall_s", wall_s, "s"
+        yield f"mission_race_{link}_finished", sum(r["finished"] for r in results), "trials"
+
+
 SECTIONS: dict[str, Callable[[], Iterator[Row]]] = {
     "plant": plant_figures,
     "closed_loop": closed_loop_figures,
     "codecs": codec_figures,
     "link": link_figures,
     "full_link": full_link_figures,
+    "missions": mission_figures,
 }
 
 

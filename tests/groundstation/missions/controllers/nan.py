@@ -1,0 +1,13 @@
+"""A user controller that answers NaN."""
+
+
+class Controller:
+    def reset(self):
+        pass
+
+    def run(self, **kwargs):
+        return [0.0, float("nan"), 0.0, 4.905]
+
+
+def make_controller():
+    return Controller(), "nan"
