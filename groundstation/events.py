@@ -99,6 +99,17 @@ class VehicleOrigin(FlightEvent):
 
 
 @dataclass(frozen=True)
+class CarSeen(FlightEvent):
+    """Follow mode: the followed car's estimate (the drone's local NED, m), its speed and the
+    drone's horizontal distance to it."""
+
+    north_m: float
+    east_m: float
+    speed_m_s: float
+    distance_m: float
+
+
+@dataclass(frozen=True)
 class ServoOutputs(FlightEvent):
     """The motor pulses a vehicle that flies itself reports it is sending, µs."""
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..can.source import open_car_source
-from ..events import VehicleOrigin
+from ..events import CarSeen, VehicleOrigin
 from ..flight import FlightSpec, build_flight
 from ..links.mavlink_health import MavlinkLinkHealth
 from ..teleop.modes import Mode
@@ -32,6 +32,8 @@ from .truth import CarTruth
 
 #: The follow task's period, µs (the car's chassis rate).
 STEP_US = 10_000
+#: How often the screen is told where the car is, µs.
+CAR_EVENT_US = 200_000
 TRACK_COLUMNS = ("t_s", "car_lat_deg", "car_lon_deg", "drone_lat_deg", "drone_lon_deg",
                  "drone_alt_m", "gimbal_pitch_deg", "gimbal_yaw_deg", "follow_dist_m")
 
@@ -98,6 +100,7 @@ class FollowRun:
         self.metrics = FollowMetrics(spec.follow.standoff_m, spec.speed)
         self._to_geo: NedToGeodetic | None = None
         self._stage = 0
+        self._car_due_us = 0
         self.session.subscribe(self._on_event)
         self.flight.clock.every(STEP_US, self._step)
 
@@ -166,6 +169,10 @@ class FollowRun:
         drone = (sample.x_m, sample.y_m, sample.z_m)
         row = self.metrics.step(now_us, car, drone, sample.yaw_rad, gimbal, tracking,
                                 self.follower.pointer.rate_limited)
+        if now_us >= self._car_due_us:  # the screen's view of the car, 5 Hz
+            self._car_due_us = now_us + CAR_EVENT_US
+            self.session.publish(CarSeen(now_us, car.north_m, car.east_m, car.speed_m_s,
+                                         row["follow_dist_m"]))
         if self._track is not None:
             self._write_row(now_us, car, drone, row)
 

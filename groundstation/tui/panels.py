@@ -56,6 +56,10 @@ def render_header(snap: FlightSnapshot, vehicle: str) -> Text:
     if snap.link_cut:
         text.append(" LINK CUT (debug) ", "bold white on magenta")
         text.append("  ")
+    if snap.car is not None:
+        text.append(f" car {snap.car.speed_m_s:4.1f} m/s at {snap.car.distance_m:4.0f} m ",
+                    "bold black on magenta")
+        text.append("  ")
     text.append(vehicle, "dim")
     return text
 
@@ -174,10 +178,14 @@ class Panel(Static):
 
 
 def track_panel_render(snap: FlightSnapshot, width: int, height: int) -> Text:
-    text = render_track(snap.track_est, snap.track_ref, width, max(height - 1, 1))
-    text.append("\n" + scale_label(list(snap.track_est) + list(snap.track_ref), width,
-                                   max(height - 1, 1)) + "  ", "dim")
+    text = render_track(snap.track_est, snap.track_ref, width, max(height - 1, 1),
+                        car=snap.track_car)
+    text.append("\n" + scale_label(list(snap.track_est) + list(snap.track_ref)
+                                   + list(snap.track_car), width, max(height - 1, 1)) + "  ",
+                "dim")
     text.append("est", "bold green")
     text.append(" ")
     text.append("ref", "cyan")
+    if snap.track_car:
+        text.append(" car", "bold magenta")
     return text

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from protocol.state_packets import StateSample
 
 from ..events import (
+    CarSeen,
     FailsafeReported,
     FlightEnded,
     FlightEvent,
@@ -69,6 +70,8 @@ class FlightSnapshot:
     track_est: tuple[tuple[float, float], ...]
     track_ref: tuple[tuple[float, float], ...]
     timing: dict | None = None
+    car: CarSeen | None = None
+    track_car: tuple[tuple[float, float], ...] = ()
 
 
 def status_for(result) -> tuple[str, str]:
@@ -87,6 +90,8 @@ class FlightView:
         self.lines: deque[LogLine] = deque(maxlen=EVENTS_KEPT)
         self.track_est: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
         self.track_ref: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
+        self.track_car: deque[tuple[float, float]] = deque(maxlen=TRACK_POINTS)
+        self.car: CarSeen | None = None
         self.status: tuple[str | None, str] = (None, "info")
         self.timing: dict | None = None
         self.ended: FlightEnded | None = None
@@ -97,6 +102,7 @@ class FlightView:
             PeerSeen: self._peer, LinkLost: self._lost, LinkBack: self._back,
             FailsafeReported: self._failsafe, Notice: self._notice, ModeChanged: self._mode,
             KeyPressed: self._key, LoopReport: self._loop, FlightEnded: self._end,
+            CarSeen: self._car,
         }
 
     # ------------------------------------------------------------------ inputs
@@ -131,7 +137,7 @@ class FlightView:
             pwm_range_us=status.pwm_range_us, health=status.health,
             link_cut=status.link_cut, events=tuple(self.lines),
             track_est=tuple(self.track_est), track_ref=tuple(self.track_ref),
-            timing=self.timing)
+            timing=self.timing, car=self.car, track_car=tuple(self.track_car))
 
     def add(self, t_us: int, kind: str, text: str) -> None:
         self._count += 1
@@ -172,3 +178,7 @@ class FlightView:
 
     def _end(self, e: FlightEnded) -> None:
         self.ended = e
+
+    def _car(self, e: CarSeen) -> None:
+        self.car = e
+        self.track_car.append((e.north_m, e.east_m))

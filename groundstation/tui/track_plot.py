@@ -1,8 +1,8 @@
 """A top-down track plot in braille characters: north up, east right, equal scale.
 
 A braille cell holds 2 x 4 dots and a terminal cell is about twice as tall as wide, so dots are
-square and one scale serves both axes.  Two layers (estimate, reference) are drawn into the same
-cells; a cell's colour says which layer its dots belong to.
+square and one scale serves both axes.  Two layers (estimate, reference), and a followed car's
+track, are drawn into the same cells; a cell's colour says which layer its dots belong to.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ MIN_SPAN_M = 2.0
 STYLE_EST = "bold green"
 STYLE_REF = "cyan"
 STYLE_BOTH = "bold yellow"
+STYLE_CAR = "bold magenta"
 STYLE_NOW = "bold white on red"
 
 
@@ -36,11 +37,12 @@ def plot_bounds(points: Sequence[tuple[float, float]], width: int, height: int):
 
 
 def render_track(est: Sequence[tuple[float, float]], ref: Sequence[tuple[float, float]],
-                 width: int, height: int) -> Text:
-    """The plot as ``height`` lines of ``width`` cells; the newest estimate is marked."""
+                 width: int, height: int, car: Sequence[tuple[float, float]] = ()) -> Text:
+    """The plot as ``height`` lines of ``width`` cells; the newest estimate is marked; a
+    followed car's track, when given, is a third layer (its cells take its colour)."""
     width, height = max(width, 1), max(height, 1)
-    top_n, left_e, scale = plot_bounds(list(est) + list(ref), width, height)
-    cells = [[[0, 0] for _ in range(width)] for _ in range(height)]  # [est bits, ref bits]
+    top_n, left_e, scale = plot_bounds(list(est) + list(ref) + list(car), width, height)
+    cells = [[[0, 0, 0] for _ in range(width)] for _ in range(height)]  # est, ref, car bits
 
     def put(points, layer: int) -> None:
         for north, east in points:
@@ -53,6 +55,7 @@ def render_track(est: Sequence[tuple[float, float]], ref: Sequence[tuple[float, 
 
     put(ref, 1)
     put(est, 0)
+    put(car, 2)
     now = None
     if est:
         north, east = est[-1]
@@ -61,14 +64,15 @@ def render_track(est: Sequence[tuple[float, float]], ref: Sequence[tuple[float, 
     text = Text(no_wrap=True, overflow="crop")
     run, run_style = [], None
     for r, line in enumerate(cells):
-        for c, (e_bits, r_bits) in enumerate(line):
-            bits = e_bits | r_bits
+        for c, (e_bits, r_bits, c_bits) in enumerate(line):
+            bits = e_bits | r_bits | c_bits
             if (r, c) == now:
                 char, style = chr(_BRAILLE_BASE + (bits or 0xFF)), STYLE_NOW
             elif not bits:
                 char, style = " ", None
             else:
-                style = STYLE_BOTH if e_bits and r_bits else STYLE_EST if e_bits else STYLE_REF
+                style = (STYLE_CAR if c_bits else STYLE_BOTH if e_bits and r_bits
+                         else STYLE_EST if e_bits else STYLE_REF)
                 char = chr(_BRAILLE_BASE + bits)
             if style != run_style:
                 text.append("".join(run), run_style)  # one span per run of a style

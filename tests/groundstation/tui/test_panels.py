@@ -1,11 +1,13 @@
-"""What the panels say, from snapshots: the braille track plot and the link panel."""
+"""What the panels say, from snapshots: the braille track plot, the link panel, the header."""
 
 import dataclasses
 
 import pytest
 
+from groundstation.events import CarSeen
 from groundstation.links.base import LinkStatus
-from groundstation.tui.panels import render_link, render_motors
+from groundstation.tui.panels import render_header, render_link, render_motors, track_panel_render
+from groundstation.tui.snapshot import FlightView
 from groundstation.tui.track_plot import plot_bounds, render_track
 from tests.groundstation.tui.sim_backend import SimBackend
 
@@ -90,3 +92,31 @@ def test_motor_bars_scale_with_pwm(hovering):
     bars = [line.count("█") for line in render_motors(full, 40).plain.splitlines()[:4]]
     assert bars[0] == 29 and bars[2] == 0 and bars[1] == pytest.approx(14.5, abs=0.6)
     assert bars[3] == pytest.approx(7.25, abs=0.6)
+
+
+def test_a_followed_car_is_its_own_layer_and_widens_the_view():
+    # the drone near the origin, the car 40 m east: the plot must reach the car, in its colour
+    est = [(0.0, 0.0), (0.0, 1.0)]
+    car = [(0.0, 40.0), (0.0, 41.0)]
+    text = render_track(est, [], 40, 8, car=car)
+    car_cells = [span for span in text.spans if str(span.style) == "bold magenta"]
+    assert car_cells, "the car's dots are not drawn in the car's colour"
+    found = dots(text)
+    assert max(c for _, c in found) - min(c for _, c in found) >= 70   # both ends on the plot
+    # without the car the drone alone is drawn at the minimum span
+    alone = render_track(est, [], 40, 8)
+    assert not [span for span in alone.spans if str(span.style) == "bold magenta"]
+
+
+def test_the_view_keeps_the_cars_track_and_the_header_names_it(hovering):
+    view = FlightView()   # a view of its own: the module's hovering flight stays unchanged
+    status = hovering._status()
+    assert view.snapshot(status).car is None
+    assert "car" not in render_header(view.snapshot(status), "sim").plain
+    for i in range(3):
+        view(CarSeen(i * 200_000, 30.0 + i, -5.0, 27.5, 19.6))
+    snap = view.snapshot(status)
+    assert snap.car.speed_m_s == 27.5
+    assert snap.track_car == ((30.0, -5.0), (31.0, -5.0), (32.0, -5.0))
+    assert "car 27.5 m/s at   20 m" in render_header(snap, "sim").plain
+    assert "car" in track_panel_render(snap, 40, 10).plain.splitlines()[-1]
