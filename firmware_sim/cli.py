@@ -29,7 +29,6 @@ import signal
 import sys
 from pathlib import Path
 
-from firmware_sim.scheduler import LATE_BIN_LABELS_MS
 from protocol.cli import (
     OneLineParser,
     UsageError,
@@ -188,16 +187,13 @@ def summary_line(stats: dict, report) -> str:
     counters, then how late the paced events ran (the largest lateness, the late events, and
     every paced event per lateness bin in ms, e.g. ``<=1:9980 1-2:15 2-5:5 ... >100:0``)."""
     r, s, g, d = stats["radio"], stats["serial"], stats["ground_mcu"], stats["drone"]
-    histogram = " ".join(f"{label}:{n}" for label, n in
-                         zip(LATE_BIN_LABELS_MS, report.late_histogram, strict=True))
     return (f"quadsim: stopped ({report.reason}) after {report.sim_s:.1f} s: radio sent "
             f"{r['sent']} acked {r['acked']} lost {r['lost']} crc_errors {r['crc_errors']}; "
             f"serial {s['bytes']} B ({s['corrupted']} corrupted), peer in "
             f"{report.bridge.bytes_in} B out {report.bridge.bytes_out} B dropped "
             f"{report.bridge.bytes_dropped} B; resyncs {g['resyncs']}; armed {d['armed']}, "
             f"failsafe_events {d['failsafe_events']}, pwm_valid {d['pwm_valid']}; "
-            f"max late {report.late_us_max} us ({report.late_events} late events); "
-            f"late histogram ms {histogram}")
+            f"{report.lateness_text()}")
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -25,7 +25,7 @@ import socket
 import tty
 from dataclasses import dataclass
 
-from firmware_sim.scheduler import Scheduler, WallPacer
+from firmware_sim.scheduler import LATE_BIN_LABELS_MS, Scheduler, WallPacer
 
 POLL_PERIOD_US = 1_000
 READ_CHUNK = 4096
@@ -358,6 +358,15 @@ class RunReport:
     bridge: Bridge
     #: paced events per lateness bin (:data:`~firmware_sim.scheduler.LATE_BIN_LABELS_MS`)
     late_histogram: tuple[int, ...]
+    #: simulated time of the latest event, s from the run's start
+    late_max_at_s: float = 0.0
+
+    def lateness_text(self) -> str:
+        """``max late 812 us at 3.20 s (14 late events); late histogram ms <=1:9980 ...``."""
+        histogram = " ".join(f"{label}:{n}" for label, n in
+                             zip(LATE_BIN_LABELS_MS, self.late_histogram, strict=True))
+        return (f"max late {self.late_us_max} us at {self.late_max_at_s:.2f} s "
+                f"({self.late_events} late events); late histogram ms {histogram}")
 
 
 def attach_bridge(scheduler: Scheduler, host, bridge: Bridge) -> None:
@@ -405,4 +414,5 @@ def run_realtime(scheduler: Scheduler, bridge: Bridge, duration_s: float | None 
     return RunReport(sim_s=(scheduler.now_us() - t0_us) / 1e6, wall_s=pacer.wall_elapsed_s(),
                      reason=reason[0], late_us_max=scheduler.stats.late_us_max,
                      late_events=scheduler.stats.late_events, bridge=bridge,
-                     late_histogram=tuple(scheduler.stats.late_histogram))
+                     late_histogram=tuple(scheduler.stats.late_histogram),
+                     late_max_at_s=max(scheduler.stats.late_max_at_us - t0_us, 0) / 1e6)

@@ -121,6 +121,8 @@ class _Stats:
     events: int = 0
     late_events: int = 0
     late_us_max: int = 0
+    #: the simulated time of the latest event (µs): when the run fell furthest behind
+    late_max_at_us: int = 0
     late_histogram: list[int] = field(
         default_factory=lambda: [0] * len(LATE_BIN_LABELS_MS))
 
@@ -229,6 +231,7 @@ class Scheduler:
                     stats.late_events += 1
                     if late > stats.late_us_max:
                         stats.late_us_max = late
+                        stats.late_max_at_us = t_us
                     stats.late_histogram[bisect_left(LATE_BIN_EDGES_US, late)] += 1
                 else:
                     stats.late_histogram[0] += 1

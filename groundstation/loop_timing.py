@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Callable
+from itertools import islice
 
 import numpy as np
 
@@ -105,9 +106,10 @@ class LoopTimer:
         out = {}
         for name, data in (("interval_ms", self.intervals_ns), ("latency_ms", self.latency_ns),
                            ("compute_ms", self.compute_ns), ("poll_gap_ms", self.poll_gaps_ns)):
-            values = np.fromiter(data, dtype=np.int64, count=len(data))
-            if last is not None:
-                values = values[-last:]
+            # only the newest ``last`` are read: the summary runs inside the loop every second
+            # and a whole ten-minute deque would take milliseconds to convert
+            n = len(data) if last is None else min(last, len(data))
+            values = np.fromiter(islice(reversed(data), n), dtype=np.int64, count=n)
             out[name] = _stats(values / 1e6)
         out.update(late_cycles=self.late_cycles, outages=self.outages, answers=self.answers,
                    polls=self.polls, nominal_period_ms=self.nominal_period_ns / 1e6,

@@ -13,7 +13,7 @@ import signal
 import sys
 import time
 
-from firmware_sim.scheduler import LATE_BIN_LABELS_MS, Scheduler
+from firmware_sim.scheduler import Scheduler
 from protocol.errors import ConfigError
 from protocol.mavlink import SigningKey
 
@@ -42,8 +42,6 @@ def summary_line(stats: dict, report) -> str:
     link, mav = stats["mavlink"]["link"], stats["mavlink"]
     bridge = report.bridge
     commands = sum(mav["commands"].values())
-    histogram = " ".join(f"{label}:{n}" for label, n in
-                         zip(LATE_BIN_LABELS_MS, report.late_histogram, strict=True))
     return (f"quadsim: stopped ({report.reason}) after {report.sim_s:.1f} s: udp in "
             f"{bridge.datagrams_in} datagrams ({bridge.bytes_in} B) out {bridge.datagrams_out} "
             f"({bridge.bytes_out} B) dropped {bridge.bytes_dropped} B; mavlink packets "
@@ -51,8 +49,7 @@ def summary_line(stats: dict, report) -> str:
             f"bad signature {link['bad_signature']}, replayed {link['replayed']}), bad crc "
             f"{link['bad_crc']}, seq lost {link['seq_lost']}; commands {commands}; armed "
             f"{stats['armed']}, mode {stats['mode']}, gcs failsafe events "
-            f"{stats['gcs_failsafe_events']}; max late {report.late_us_max} us "
-            f"({report.late_events} late events); late histogram ms {histogram}")
+            f"{stats['gcs_failsafe_events']}; {report.lateness_text()}")
 
 
 def run_pixhawk_realtime(args: argparse.Namespace) -> int:

@@ -93,6 +93,7 @@ def test_run_realtime_reports_lateness_from_the_pacer():
     assert report.late_us_max >= 2_000 and report.late_events > 0
     assert sum(report.late_histogram) == sched.stats.events
     assert sum(report.late_histogram[1:]) == report.late_events
+    assert 0.0 < report.late_max_at_s <= 0.2           # when, within the run
 
 
 def test_the_summary_keeps_the_late_events_and_ends_with_the_lateness_histogram():
@@ -101,11 +102,12 @@ def test_the_summary_keeps_the_late_events_and_ends_with_the_lateness_histogram(
     bridge = SimpleNamespace(bytes_in=10, bytes_out=20, bytes_dropped=0)
     report = realtime.RunReport(sim_s=2.0, wall_s=2.0, reason="duration", late_us_max=12_345,
                                 late_events=6, bridge=bridge,
-                                late_histogram=(994, 3, 2, 0, 1, 0, 0, 0))
+                                late_histogram=(994, 3, 2, 0, 1, 0, 0, 0), late_max_at_s=1.25)
     line = cli.summary_line(vehicle.stats(), report)
     assert line.startswith("quadsim: stopped (duration) after 2.0 s: radio sent 0")
     assert "peer in 10 B out 20 B dropped 0 B" in line
-    assert line.endswith("max late 12345 us (6 late events); late histogram ms <=1:994 1-2:3 "
+    assert line.endswith("max late 12345 us at 1.25 s (6 late events); late histogram ms "
+                         "<=1:994 1-2:3 "
                          "2-5:2 5-10:0 10-20:1 20-50:0 50-100:0 >100:0")
     assert "\n" not in line
 

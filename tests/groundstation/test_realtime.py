@@ -255,3 +255,7 @@ def test_loop_timer_statistics_late_cycles_and_outages():
     assert summary["late_cycles"] == 1 and summary["interval_ms"]["max"] == 16.0
     assert summary["poll_gap_ms"]["max"] == 500.05
     assert "late cycles 1, outages 1" in timing_line(summary)
+    # the last answers alone: the newest compute time (0.1 ms) and interval (16 ms)
+    newest = timer.summary(last=1)
+    assert newest["compute_ms"]["max"] == 0.1 and newest["interval_ms"]["min"] == 16.0
+    assert timer.summary(last=100)["compute_ms"]["max"] == 0.3     # more than kept: all kept
