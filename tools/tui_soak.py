@@ -7,7 +7,9 @@ Starts ``quadgs fly --log DIR/soak.tlog --json DIR/soak.json`` in a detached tmu
 120x36, and repeats a flight pattern with ``tmux send-keys``: take off, hover, track the ellipse,
 W/A/S/D steps, land.  ``--busy`` keeps one core busy with an unrelated process meanwhile.  At the
 end it quits with Esc, waits for the JSON and prints LINK LOST events, the ground loop's interval
-and state-to-command latency, and quadsim's lateness (from its summary line).  Needs tmux.
+and state-to-command latency, and quadsim's lateness (from its summary line).  Beside the flight
+``stall_probe.py`` measures how late the machine itself wakes a sleeping process, so a stall of
+the flight can be told apart from one of the machine.  Needs tmux.
 """
 
 from __future__ import annotations
@@ -18,6 +20,11 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+# Run as a script (python tools/tui_soak.py), the repository root is not on the path.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tools.stall_probe import summary_line  # noqa: E402
 
 SESSION = "quadstack-soak"
 #: (key, seconds to wait after it): one pattern lasts about 75 s
@@ -44,6 +51,11 @@ def main() -> int:
     result.unlink(missing_ok=True)
     subprocess.run(["tmux", "kill-session", "-t", SESSION], capture_output=True)
     busy = subprocess.Popen([sys.executable, "-c", "while 1: pass"]) if args.busy else None
+    probe_json = out / "machine_probe.json"
+    probe_json.unlink(missing_ok=True)
+    probe = subprocess.Popen([sys.executable, str(Path(__file__).with_name("stall_probe.py")),
+                              "--seconds", str(args.minutes * 60), "--json", str(probe_json)],
+                             stdout=subprocess.DEVNULL)
     cmd = f"{args.quadgs} fly --log {out / 'soak.tlog'} --json {result}"
     tmux("new-session", "-d", "-s", SESSION, "-x", "120", "-y", "36", cmd)
     try:
@@ -71,6 +83,12 @@ def main() -> int:
         raise SystemExit("tui_soak: no result JSON (the TUI did not exit)")
     time.sleep(1.0)
     report(json.loads(result.read_text()), patterns, out)
+    try:
+        probe.wait(timeout=120)
+    except subprocess.TimeoutExpired:
+        probe.kill()
+    if probe_json.exists():
+        print(summary_line(json.loads(probe_json.read_text())))
     return 0
 
 
