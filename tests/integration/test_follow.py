@@ -60,7 +60,7 @@ def test_the_track_csv_has_a_row_per_10_ms_in_degrees(followed, drive):
                       "drone_alt_m", "gimbal_pitch_deg", "gimbal_yaw_deg", "follow_dist_m"]
     rows = [dict(zip(header, line.split(","), strict=True)) for line in lines[1:]]
     times = [float(row["t_s"]) for row in rows]
-    assert all(abs(b - a - 0.01) < 1e-6 for a, b in zip(times, times[1:]))
+    assert all(abs(b - a - 0.01) < 1e-6 for a, b in zip(times[:-1], times[1:], strict=True))
     assert all(abs(float(row["car_lat_deg"]) - 55.87) < 0.01 for row in rows)
     yaw = [float(row["gimbal_yaw_deg"]) for row in rows if row["gimbal_yaw_deg"]]
     assert yaw and all(0.0 <= v < 360.0 for v in yaw)

@@ -78,6 +78,19 @@ def test_tui_flies_the_child_cut_link_failsafe_rearm_and_quits_clean(tmp_path):
         core_pid = backend.proc.pid
         (sim_pid,) = children_of(core_pid)                    # the quadsim child of the core
         app = GroundStationApp(backend, vehicle_label=backend.label, refresh_hz=10)
+        observe = backend.view.observe
+
+        def observe_each(status):
+            # every status the core sent, not only the newest when this process gets to read:
+            # on a loaded machine several arrive at once, and the newest may already be past
+            # the drone's 0.5 s, when the countdown has run out
+            observe(status)
+            snap = backend.view.snapshot(status)               # what a redraw of it shows
+            if snap.link_cut and snap.mode is Mode.LINK_LOST and "countdown_s" not in seen:
+                seen["countdown_s"] = snap.health.failsafe_countdown_s
+                seen["countdown_text"] = render_link(snap).plain
+
+        backend.view.observe = observe_each
 
         async def main():
             async with app.run_test(size=(120, 36)) as pilot:
@@ -91,18 +104,7 @@ def test_tui_flies_the_child_cut_link_failsafe_rearm_and_quits_clean(tmp_path):
                                pilot, "1 m")
                 assert backend.snapshot().sample.armed
                 await pilot.press("f9")                             # debug: cut the link
-
-                def lost_and_counting():
-                    # look at every poll: on a loaded machine the next look may already be
-                    # past the drone's 0.5 s, when the countdown has run out
-                    snap = backend.snapshot()      # what the next redraw shows
-                    if not (snap.link_cut and snap.mode is Mode.LINK_LOST):
-                        return False
-                    seen.setdefault("countdown_s", snap.health.failsafe_countdown_s)
-                    seen.setdefault("countdown_text", render_link(snap).plain)
-                    return True
-
-                await wait_for(lost_and_counting, 2, pilot, "LINK LOST", step_s=0.005)
+                await wait_for(lambda: "countdown_s" in seen, 2, pilot, "LINK LOST")
                 snap = backend.snapshot()
                 cut = line_after(snap, 0, "debug", CUT_TEXT)
                 # the LINK LOST of this cut: the first after it, not any earlier one

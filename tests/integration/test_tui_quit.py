@@ -14,6 +14,7 @@ import os
 import pty
 import signal
 import struct
+import subprocess
 import sys
 import termios
 import threading
@@ -30,6 +31,18 @@ QUADGS = Path(sys.executable).parent / "quadgs"
 pytestmark = pytest.mark.skipif(
     not QUADGS.exists() or importlib.util.find_spec("firmware_sim.cli") is None,
     reason="quadgs / the simulated vehicle not installed")
+
+
+def python_stacks(pid: int) -> str:
+    """What a process and its children are doing (py-spy's dump), for a failure's message."""
+    py_spy = Path(sys.executable).parent / "py-spy"
+    if not py_spy.exists():
+        return "(py-spy not installed)"
+    try:
+        return subprocess.run([str(py_spy), "dump", "--subprocesses", "--pid", str(pid)],
+                              capture_output=True, text=True, timeout=20).stdout
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"(py-spy dump failed: {exc})"
 
 
 class Terminal:
@@ -70,9 +83,10 @@ class Terminal:
             if pid:
                 return os.waitstatus_to_exitcode(status)
             time.sleep(0.05)
+        stacks = python_stacks(self.pid)
         os.kill(self.pid, signal.SIGKILL)
         os.waitpid(self.pid, 0)
-        raise AssertionError(f"quadgs did not exit within {timeout_s} s")
+        raise AssertionError(f"quadgs did not exit within {timeout_s} s; where it was:\n{stacks}")
 
     def close(self):
         if not self.closed:
