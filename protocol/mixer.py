@@ -263,5 +263,10 @@ ACTUATIONS: Mapping[str, type[Actuation]] = MappingProxyType({
 
 
 def actuation_for(params: VehicleParams) -> Actuation:
-    """The actuation of the preset's kind (rotor speeds or wrench inputs)."""
+    """The actuation of the preset's kind (rotor speeds or wrench inputs; rotors driven by a
+    modelled power train invert that model, :mod:`protocol.power_actuation`)."""
+    if params.power is not None:
+        from .power_actuation import PoweredRotorActuation  # it builds on this module
+
+        return PoweredRotorActuation(params)
     return ACTUATIONS[params.actuation](params)

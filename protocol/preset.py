@@ -18,6 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PresetError
+from .power_setup import apply_setup, setup_names
+from .power_train import PowerTrain
+from .preset_reader import PresetReader
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -131,7 +134,11 @@ class MocapMarkers:
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Everything the plant and the controller need to know about one airframe."""
+    """Everything the plant and the controller need to know about one airframe.
+
+    ``power`` is the power-train setup flown (None: rotor speeds follow their command with the
+    first-order lag of ``motors`` from a fixed ``battery_v``).
+    """
 
     name: str
     source: str
@@ -148,6 +155,7 @@ class VehicleParams:
     wrench: WrenchLimits | None = None
     payload_kg: float = 0.0
     mocap: MocapMarkers | None = None
+    power: PowerTrain | None = None
 
     @property
     def actuation(self) -> str:
@@ -172,8 +180,9 @@ def shipped_presets() -> tuple[str, ...]:
     return SHIPPED
 
 
-def load_preset(name_or_path: str | Path) -> VehicleParams:
-    """Load a shipped preset by name (``"kth"``) or any preset file by path.
+def load_preset(name_or_path: str | Path, setup: str | None = None) -> VehicleParams:
+    """Load a shipped preset by name (``"kth"``) or any preset file by path, optionally flying
+    one of its power-train setups (:mod:`protocol.power_setup`).
 
     Raises
     ------
@@ -181,31 +190,49 @@ def load_preset(name_or_path: str | Path) -> VehicleParams:
         The file is missing or unreadable, not TOML, lacks a key, or describes an impossible
         vehicle; the message names the file and the dotted key.
     """
+    text, source = _read_preset(name_or_path)
+    return parse_preset(text, source=source, setup=setup)
+
+
+def preset_setups(name_or_path: str | Path) -> tuple[str, ...]:
+    """The power-train setups a preset offers (``[setups.NAME]``), in file order.
+
+    Raises
+    ------
+    PresetError
+        As :func:`load_preset`.
+    """
+    text, source = _read_preset(name_or_path)
+    try:
+        return setup_names(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as exc:
+        raise PresetError(f"not valid TOML: {exc}", source=source) from exc
+
+
+def _read_preset(name_or_path: str | Path) -> tuple[str, str]:
     text_name = str(name_or_path)
     if text_name in SHIPPED:
         ref = resources.files("protocol") / "presets" / f"{text_name}.toml"
-        source = f"{text_name}.toml"
-        text = ref.read_text(encoding="utf-8")
-    else:
-        path = Path(text_name)
-        source = str(path)
-        if not path.suffix and not path.exists():
-            raise PresetError(f"no such preset (shipped: {', '.join(SHIPPED)})", source=source)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise PresetError(f"cannot read preset file ({exc.__class__.__name__})",
-                              source=source) from exc
-    return parse_preset(text, source=source)
+        return ref.read_text(encoding="utf-8"), f"{text_name}.toml"
+    path = Path(text_name)
+    source = str(path)
+    if not path.suffix and not path.exists():
+        raise PresetError(f"no such preset (shipped: {', '.join(SHIPPED)})", source=source)
+    try:
+        return path.read_text(encoding="utf-8"), source
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PresetError(f"cannot read preset file ({exc.__class__.__name__})",
+                          source=source) from exc
 
 
-def parse_preset(text: str, *, source: str = "<preset>") -> VehicleParams:
+def parse_preset(text: str, *, source: str = "<preset>",
+                 setup: str | None = None) -> VehicleParams:
     """Parse and validate preset TOML text (see :func:`load_preset`)."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise PresetError(f"not valid TOML: {exc}", source=source) from exc
-    r = _Reader(doc, source)
+    r = PresetReader(doc, source)
     rates = Rates(plant_hz=r.int_pos("rates.plant_hz"), mcu_hz=r.int_pos("rates.mcu_hz"),
                   control_hz=r.int_pos("rates.control_hz"))
     for key, hz in (("rates.plant_hz", rates.plant_hz), ("rates.mcu_hz", rates.mcu_hz),
@@ -243,6 +270,8 @@ def parse_preset(text: str, *, source: str = "<preset>") -> VehicleParams:
         if params.motors is None:
             raise PresetError("missing table", source=source, key="motors")
         _check_allocation(params, source)
+    if setup is not None:
+        params = apply_setup(params, doc, str(setup), r)
     if params.thrust_to_weight() <= 1.0:
         raise PresetError(f"cannot lift itself (thrust-to-weight {params.thrust_to_weight():.2f})",
                           source=source, key="motors.omega_max_rad_s"
@@ -250,7 +279,7 @@ def parse_preset(text: str, *, source: str = "<preset>") -> VehicleParams:
     return params
 
 
-def _read_rotors(r: _Reader) -> RotorLayout:
+def _read_rotors(r: PresetReader) -> RotorLayout:
     angles = r.vec("rotors.angles_deg", 4)
     spins = r.list("rotors.spins", 4)
     for i, s in enumerate(spins):
@@ -263,7 +292,7 @@ def _read_rotors(r: _Reader) -> RotorLayout:
                        rotor_inertia_kg_m2=r.nonneg("rotors.rotor_inertia_kg_m2"))
 
 
-def _read_motors(r: _Reader) -> Motors:
+def _read_motors(r: PresetReader) -> Motors:
     pwm_min, pwm_max = r.int_pos("motors.pwm_min_us"), r.int_pos("motors.pwm_max_us")
     if pwm_max <= pwm_min:
         raise PresetError("must be above motors.pwm_min_us", source=r.source,
@@ -273,13 +302,13 @@ def _read_motors(r: _Reader) -> Motors:
                   gain=r.pos("motors.gain", default=1.0), pwm_min_us=pwm_min, pwm_max_us=pwm_max)
 
 
-def _read_wrench(r: _Reader) -> WrenchLimits:
+def _read_wrench(r: PresetReader) -> WrenchLimits:
     return WrenchLimits(fz_max_n=r.pos("wrench.fz_max_n"), tau_max_nm=r.pos("wrench.tau_max_nm"),
                         time_constant_s=r.nonneg("wrench.time_constant_s", default=0.0))
 
 
-def _read_mocap(r: _Reader) -> MocapMarkers:
-    rows = r._get("mocap.markers_frd_m")
+def _read_mocap(r: PresetReader) -> MocapMarkers:
+    rows = r.get("mocap.markers_frd_m")
     if not isinstance(rows, list) or not rows:
         raise PresetError("must be a list of [x, y, z] marker positions", source=r.source,
                           key="mocap.markers_frd_m")
@@ -287,7 +316,7 @@ def _read_mocap(r: _Reader) -> MocapMarkers:
     return MocapMarkers(markers_frd_m=markers, sigma_m=r.pos("mocap.sigma_m"))
 
 
-def _marker(r: _Reader, rows: list, i: int) -> tuple[float, float, float]:
+def _marker(r: PresetReader, rows: list, i: int) -> tuple[float, float, float]:
     row = rows[i]
     key = f"mocap.markers_frd_m[{i}]"
     if not isinstance(row, list) or len(row) != 3 or not all(
@@ -304,85 +333,3 @@ def _check_allocation(params: VehicleParams, source: str) -> None:
     if np.linalg.matrix_rank(alloc) < 4 or abs(np.linalg.cond(alloc)) > 1e12:
         raise PresetError("rotor layout gives a singular mixer (cannot command thrust, roll, "
                           "pitch and yaw independently)", source=source, key="rotors")
-
-
-class _Reader:
-    """Typed access to a parsed TOML document, raising PresetError with the dotted key."""
-
-    _MISSING = object()
-
-    def __init__(self, doc: dict, source: str):
-        self.doc = doc
-        self.source = source
-
-    def _get(self, key: str, default=_MISSING):
-        node = self.doc
-        for part in key.split("."):
-            if not isinstance(node, dict) or part not in node:
-                if default is not self._MISSING:
-                    return default
-                raise PresetError("missing key", source=self.source, key=key)
-            node = node[part]
-        return node
-
-    def _fail(self, key: str, what: str):
-        raise PresetError(what, source=self.source, key=key)
-
-    def str(self, key: str) -> str:
-        value = self._get(key)
-        if not isinstance(value, str) or not value:
-            self._fail(key, "must be a non-empty string")
-        return value
-
-    def num(self, key: str, default=_MISSING) -> float:
-        value = self._get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value):
-            self._fail(key, f"must be a finite number, got {value!r}")
-        return float(value)
-
-    def pos(self, key: str, default=_MISSING) -> float:
-        value = self.num(key, default)
-        if value <= 0:
-            self._fail(key, f"must be positive, got {value:g}")
-        return value
-
-    def nonneg(self, key: str, default=_MISSING) -> float:
-        value = self.num(key, default)
-        if value < 0:
-            self._fail(key, f"must not be negative, got {value:g}")
-        return value
-
-    def int_pos(self, key: str) -> int:
-        value = self._get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            self._fail(key, f"must be a positive integer, got {value!r}")
-        return value
-
-    def list(self, key: str, n: int) -> list:
-        value = self._get(key)
-        if not isinstance(value, list) or len(value) != n:
-            self._fail(key, f"must be a list of {n} values")
-        return value
-
-    def vec(self, key: str, n: int) -> tuple[float, ...]:
-        out = []
-        for i, v in enumerate(self.list(key, n)):
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                self._fail(f"{key}[{i}]", f"must be a finite number, got {v!r}")
-            out.append(float(v))
-        return tuple(out)
-
-    def vec_pos(self, key: str, n: int) -> tuple[float, ...]:
-        values = self.vec(key, n)
-        for i, v in enumerate(values):
-            if v <= 0:
-                self._fail(f"{key}[{i}]", f"must be positive, got {v:g}")
-        return values
-
-    def vec_nonneg(self, key: str, n: int) -> tuple[float, ...]:
-        values = self.vec(key, n)
-        for i, v in enumerate(values):
-            if v < 0:
-                self._fail(f"{key}[{i}]", f"must not be negative, got {v:g}")
-        return values

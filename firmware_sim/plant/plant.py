@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from protocol.errors import ConfigError
 from protocol.frames import rot_body_to_ned
 from protocol.mixer import actuation_for, allocation_matrix
 from protocol.preset import VehicleParams
 
 from . import dynamics as dyn
+from . import power_kernels as pk
+from .power import PowerReading, PowerState
+from .rig import free_mask
+from .spikes import MotorSpikes
 from .truth import RigidBodyTruth
 
 
@@ -31,15 +36,26 @@ class Plant:
         Simulated time of ``state12``.
     step_us : int, optional
         Integration step; the preset's ``rates.plant_hz`` by default.
+    rig : str, optional
+        Mount the airframe on the tuning rig with this axis free (:mod:`.rig`): every other
+        state stays at its initial value.
+    spikes : MotorSpikes, optional
+        Motor-current spikes (needs a power-train setup).
 
     Notes
     -----
     The plant advances only on its step grid: ``advance_to(t)`` integrates every whole step up to
     ``t``; a command set at ``t`` acts from the next step boundary, as in lockstep SITL.
+
+    With a power-train setup (``params.power``) the rotors are driven by BLDC motors on a LiPo
+    pack (:mod:`.power_kernels`): the command is the ESC duty times the full-duty speed
+    ``motors.omega_max_rad_s``, as the ground station's pulse means it.  Without a setup, a rig
+    or spikes the plant runs the plain kernel of :mod:`.dynamics`, untouched.
     """
 
     def __init__(self, params: VehicleParams, *, state12=None, on_ground: bool | None = None,
-                 hovering: bool = False, t0_us: int = 0, step_us: int | None = None):
+                 hovering: bool = False, t0_us: int = 0, step_us: int | None = None,
+                 rig: str | None = None, spikes: MotorSpikes | None = None):
         self.params = params
         self.actuation = actuation_for(params)
         self.step_us = int(step_us or params.rates.plant_step_us)
@@ -65,7 +81,29 @@ class Plant:
         if hovering:
             self.cmd[:] = self.hover_command()
             self.x[12:] = self.cmd
+            if params.power is not None:      # the command is a duty: spin at what it holds
+                self.x[12:] = self.actuation.steady_speed_rad_s(self.cmd)
         self._payloads: list[tuple[int, float]] = []
+        self.rig = rig
+        self.power: PowerState | None = None
+        self._init_power_train(params, rig, spikes)
+
+    def _init_power_train(self, params: VehicleParams, rig: str | None,
+                          spikes: MotorSpikes | None) -> None:
+        self.spikes = spikes
+        self._spike_a = np.zeros(4)
+        self._free = free_mask(rig)
+        self._extended = params.power is not None or rig is not None
+        if spikes is not None and params.power is None:
+            raise ConfigError("motor-current spikes need a power-train setup", key="--spikes")
+        if params.power is not None:
+            self.power = PowerState(params.power, params.rotors.torque_coeff,
+                                    params.motors.omega_max_rad_s * params.motors.gain)
+            self.prm[dyn.P_TAU] = 0.0     # the motors' own dynamics replace the lag
+            self._pwr, self._soc_pts = self.power.pwr, self.power.soc_pts
+            self._ocv_v, self._pst = self.power.ocv_v, self.power.pst
+        else:
+            self._pwr, self._soc_pts, self._ocv_v, self._pst = PowerState.unpowered()
 
     def _fill_params(self, p: VehicleParams) -> None:
         prm = self.prm
@@ -115,6 +153,13 @@ class Plant:
     # -- time -----------------------------------------------------------------------------
     def advance_to(self, t_us: int) -> None:
         """Integrate every whole step up to ``t_us`` (the scheduler's world hook)."""
+        spikes = self.spikes
+        while spikes is not None and spikes.next_change_us <= t_us:
+            self._advance_payloads(spikes.next_change_us)
+            spikes.change(self._spike_a)
+        self._advance_payloads(t_us)
+
+    def _advance_payloads(self, t_us: int) -> None:
         while self._payloads and self._payloads[0][0] <= t_us:
             t_change, dm = self._payloads.pop(0)
             self._integrate_to(t_change)
@@ -124,8 +169,13 @@ class Plant:
     def _integrate_to(self, t_us: int) -> None:
         n = (int(t_us) - self.t_us) // self.step_us
         if n > 0:
-            dyn.rk4_steps(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
-                          self._dt_s, n, self.contact)
+            if self._extended:
+                pk.rk4_steps_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                                     self._pwr, self._soc_pts, self._ocv_v, self._spike_a,
+                                     self._free, self._dt_s, n, self.contact, self._pst)
+            else:
+                dyn.rk4_steps(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                              self._dt_s, n, self.contact)
             self.t_us += n * self.step_us
 
     # -- outputs --------------------------------------------------------------------------
@@ -146,6 +196,15 @@ class Plant:
         return float(self.contact[1])
 
     @property
+    def battery_v(self) -> float:
+        """The pack's terminal voltage now (the preset's fixed voltage without a setup), V."""
+        return self.params.battery_v if self.power is None else self.power.bus_v
+
+    def power_reading(self) -> PowerReading | None:
+        """The power train's state at the last step (None without a setup)."""
+        return None if self.power is None else self.power.reading(self.t_us)
+
+    @property
     def mass_kg(self) -> float:
         return float(self.prm[dyn.P_MASS])
 
@@ -157,7 +216,14 @@ class Plant:
     def derivative(self) -> np.ndarray:
         """dx/dt of the 16 states now (the ground reaction is not included)."""
         out = np.empty(dyn.N_PLANT_STATES)
-        dyn.derivative(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext, out)
+        if self._extended:
+            e_v = (0.0 if self.power is None else
+                   pk.open_circuit_v(self._soc_pts, self._ocv_v, self.power.soc))
+            pk.derivative_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                                  self._pwr, e_v, self._spike_a, self._free, out,
+                                  np.zeros(pk.N_CUR))
+        else:
+            dyn.derivative(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext, out)
         return out
 
     def truth(self) -> RigidBodyTruth:

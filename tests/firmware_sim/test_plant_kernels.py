@@ -5,13 +5,18 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 from firmware_sim.plant import dynamics as dyn
+from firmware_sim.plant import power_kernels as pk
 
-KERNELS = {name: obj for name, obj in vars(dyn).items() if isinstance(obj, CPUDispatcher)}
+KERNELS = {f"{mod.__name__}.{name}": obj for mod in (dyn, pk) for name, obj in vars(mod).items()
+           if isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.__name__}
 
 
 def test_every_kernel_of_the_module_is_found():
     # the accelerometer kernel is the one that used to compile at the first take-off
-    assert {"wrench_of", "derivative", "rk4_steps", "specific_force_frd"} <= set(KERNELS)
+    assert {f"{dyn.__name__}.{k}" for k in ("wrench_of", "derivative", "rk4_steps",
+                                            "specific_force_frd")} <= set(KERNELS)
+    assert {f"{pk.__name__}.{k}" for k in ("open_circuit_v", "bus", "derivative_powered",
+                                           "rk4_steps_powered")} <= set(KERNELS)
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))
