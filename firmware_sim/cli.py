@@ -75,6 +75,12 @@ def build_parser() -> OneLineParser:
                         "BMP280 and GNSS (default), the KTH thesis's filter, or the true "
                         "state (no sensors)")
     p.add_argument("--data-rate", choices=("250k", "1M", "2M"), default="1M")
+    p.add_argument("--setup", default=None, metavar="N",
+                   help="fly the preset's power-train setup N (arduino vehicle)")
+    p.add_argument("--rig", choices=("roll", "pitch", "yaw", "z"), default=None,
+                   help="sit on the tuning rig with this axis free (arduino vehicle)")
+    p.add_argument("--spikes", default=None, metavar="SPEC",
+                   help="motor-current spikes rate_hz=R,amp_a=A,dur_ms=D (needs --setup)")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N")
     p.add_argument("--failsafe-timeout", type=positive_float, default=0.5, metavar="S")
     p.add_argument("--baud", type=baud_rate, default=115_200)
@@ -125,6 +131,8 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _check_pixhawk(args: argparse.Namespace) -> None:
+    if args.setup is not None or args.rig is not None or args.spikes is not None:
+        raise UsageError("quadsim: --setup, --rig and --spikes are for --vehicle arduino")
     if args.pty or args.serial or args.tcp is not None or args.pwm_key is not None:
         raise UsageError("quadsim: the pixhawk vehicle speaks MAVLink over UDP (--mavlink); "
                          "--pty/--serial/--tcp/--pwm-key are for --vehicle arduino")
@@ -148,20 +156,22 @@ def _build(args: argparse.Namespace):
         from firmware_sim.pixhawk.run import build_pixhawk
 
         return build_pixhawk(args)
+    from firmware_sim.plant.spikes import SpikeSpec
     from firmware_sim.radio import parse_loss
     from firmware_sim.scheduler import Scheduler
     from firmware_sim.vehicle import ArduinoVehicle
     from protocol.preset import load_preset
 
     parse_loss(args.loss)                  # fail on a bad model before anything starts
-    params = load_preset(args.preset)
+    params = load_preset(args.preset, setup=args.setup)
+    spikes = None if args.spikes is None else SpikeSpec.parse(args.spikes)
     key = read_key_file(args.pwm_key) if args.pwm_key is not None else None
     scheduler = Scheduler()
     vehicle = ArduinoVehicle(scheduler, params, fmt=args.fmt, data_rate=args.data_rate,
                              loss=args.loss, seed=args.seed,
                              failsafe_timeout_s=args.failsafe_timeout, baud=args.baud,
                              serial_byte_error_rate=args.serial_error_rate, auth_key=key,
-                             estimator=args.estimator)
+                             estimator=args.estimator, rig=args.rig, spikes=spikes)
     return scheduler, vehicle
 
 

@@ -15,6 +15,7 @@ from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ, EstimatorS
 from firmware_sim.mcu.ground import GroundConfig, GroundMcu
 from firmware_sim.mcu.state_source import TruthStateSource
 from firmware_sim.plant import Plant
+from firmware_sim.plant.spikes import MotorSpikes, SpikeSpec
 from firmware_sim.radio import Air, Nrf24Chip, RadioConfig
 from firmware_sim.scheduler import Scheduler, s_to_us
 from firmware_sim.serial_line import SerialLine
@@ -23,7 +24,7 @@ from protocol.preset import VehicleParams
 
 #: ``SeedSequence(seed).spawn(N_STREAMS)`` children, by role (append new roles at the end so
 #: existing streams keep their numbers)
-STREAM_AIR, STREAM_SERIAL, STREAM_SENSORS = 0, 1, 2
+STREAM_AIR, STREAM_SERIAL, STREAM_SENSORS, STREAM_SPIKES = 0, 1, 2, 3
 N_STREAMS = 4
 
 #: What the drone reports: the plant's truth (tests), our Kalman filter, or the thesis's.
@@ -72,6 +73,11 @@ class ArduinoVehicle:
     rate_cutoff_hz : float
         The estimator's Butterworth rate-filter cut-off (30 Hz; the thesis's 10 Hz costs most of
         the loop's phase margin, see ``DEFAULT_RATE_CUTOFF_HZ``).
+    rig : str, optional
+        Mount the airframe on the tuning rig with this axis free (``roll``, ``pitch``, ``yaw``,
+        ``z``).
+    spikes : SpikeSpec, optional
+        Motor-current spikes (needs a preset flown with a power-train setup).
     """
 
     def __init__(self, scheduler: Scheduler, params: VehicleParams, *, fmt: str = "binary",
@@ -81,7 +87,8 @@ class ArduinoVehicle:
                  auth_key: bytes | None = None, mcu_hz: float | None = None,
                  drone_compute_us: int | None = None, ground_packet_cost_us: int | None = None,
                  ground_frame_cost_us: int | None = None, estimator: str = "kf",
-                 rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ):
+                 rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ, rig: str | None = None,
+                 spikes: SpikeSpec | None = None):
         if not failsafe_timeout_s > 0:
             raise ConfigError(f"failsafe timeout must be positive, got {failsafe_timeout_s!r} s",
                               source="vehicle", key="failsafe_timeout_s")
@@ -90,7 +97,8 @@ class ArduinoVehicle:
         self.fmt = fmt
         self.seed = seed
         streams = np.random.SeedSequence(seed).spawn(N_STREAMS)
-        self.plant = Plant(params, state12=state12, hovering=airborne, on_ground=not airborne)
+        self.plant = Plant(params, state12=state12, hovering=airborne, on_ground=not airborne,
+                           rig=rig, spikes=spike_train(spikes, params, streams[STREAM_SPIKES]))
         scheduler.add_world(self.plant)
         self.air = Air(np.random.default_rng(streams[STREAM_AIR]), loss)
         radio = RadioConfig.for_rate(data_rate)
@@ -126,7 +134,9 @@ class ArduinoVehicle:
                                 GroundConfig(fmt=fmt, **ground_costs))
         self.drone = DroneMcu(scheduler, self.drone_radio, self.state_source,
                               self.plant.apply_pwm, drone_cfg,
-                              self.plant.actuation.motors_off_pwm().tolist())
+                              self.plant.actuation.motors_off_pwm().tolist(),
+                              battery_sense=None if params.power is None else
+                              lambda: self.plant.battery_v)
 
     @property
     def esc_pwm_us(self) -> tuple[int, ...] | None:
@@ -155,3 +165,11 @@ class ArduinoVehicle:
         if self.estimator != "truth":
             out["estimator"] = self.state_source.stats()
         return out
+
+
+def spike_train(spec: SpikeSpec | None, params: VehicleParams,
+                seed: np.random.SeedSequence) -> MotorSpikes | None:
+    """The spike train of ``spec`` on the plant's step grid, from its own stream."""
+    if spec is None:
+        return None
+    return MotorSpikes(spec, np.random.default_rng(seed), params.rates.plant_step_us)

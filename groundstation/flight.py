@@ -180,7 +180,8 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
     ConfigError
         A preset, link or log that cannot be used (nothing is left open).
     """
-    params = params if params is not None else load_preset(spec.preset)
+    params = params if params is not None else load_preset(
+        spec.preset, setup=spec.sim.setup if spec.sim is not None else None)
     opened = open_link(spec.url, LinkRequest(
         params=params, fmt=spec.fmt, baud=spec.baud, sim=spec.sim,
         log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut,

@@ -56,7 +56,8 @@ class DroneConfig:
     armed : bool
         Start armed (scenarios that start in the air) or disarmed (on the ground).
     vbat_v : float
-        Battery voltage reported in Q (no battery model yet: the preset's nominal voltage).
+        Battery voltage reported in Q when the drone has no battery sense (the preset's
+        nominal voltage).
     compute_us : int
         MCU time per cycle before the first ``write()``: sensor reads over I2C, filtering and
         packet encoding on a 16 MHz AVR.  An estimate (~0.6 ms for three BNO055 reads at
@@ -104,12 +105,17 @@ class DroneMcu:
     config : DroneConfig
     motors_off_pwm_us : sequence of 4 int
         The preset's "no thrust" pulses (1000 µs for rotor presets).
+    battery_sense : callable, optional
+        ``battery_sense()`` returns the pack voltage now, V (the divider on an analog pin);
+        without it Q carries ``config.vbat_v``.
     """
 
     def __init__(self, scheduler: Scheduler, chip: Nrf24Chip, source: StateSource,
                  esc_output: Callable[[Sequence[int]], object], config: DroneConfig,
-                 motors_off_pwm_us: Sequence[int] = (1000, 1000, 1000, 1000)):
+                 motors_off_pwm_us: Sequence[int] = (1000, 1000, 1000, 1000),
+                 battery_sense: Callable[[], float] | None = None):
         self.config = config
+        self.battery_sense = battery_sense
         self.chip = chip
         self.source = source
         self.esc_output = esc_output
@@ -160,7 +166,8 @@ class DroneMcu:
             seq=self.seq, t_ms=(now_us // 1000) & 0xFFFF, roll_rad=r.roll_rad,
             pitch_rad=r.pitch_rad, yaw_rad=r.yaw_rad, p_rad_s=r.p_rad_s, q_rad_s=r.q_rad_s,
             r_rad_s=r.r_rad_s, u_m_s=r.u_m_s, v_m_s=r.v_m_s, w_m_s=r.w_m_s, x_m=r.x_m,
-            y_m=r.y_m, z_m=r.z_m, vbat_v=self.config.vbat_v, armed=fs.armed,
+            y_m=r.y_m, z_m=r.z_m, vbat_v=self.config.vbat_v if self.battery_sense is None
+            else self.battery_sense(), armed=fs.armed,
             failsafe=fs.failsafe, gnss_fix=r.gnss_fix, estimator_ok=r.estimator_ok)
 
     def _drain_acks(self, now_us: int) -> None:

@@ -70,6 +70,12 @@ def register(subparsers) -> None:
     p.add_argument("--log", metavar="FILE.tlog", default=None,
                    help="record telemetry here (and the link's logs beside it); the TUI "
                         "records to runs/<time>.tlog by default")
+    p.add_argument("--setup", default=None, metavar="N",
+                   help="the simulated drone flies the preset's power-train setup N")
+    p.add_argument("--rig", choices=("roll", "pitch", "yaw", "z"), default=None,
+                   help="the simulated drone sits on the tuning rig with this axis free")
+    p.add_argument("--spikes", default=None, metavar="SPEC",
+                   help="motor-current spikes rate_hz=R,amp_a=A,dur_ms=D (needs --setup)")
     p.add_argument("--headless", action="store_true", help="no screen: fly --keys")
     p.add_argument("--keys", metavar="SCRIPT", default=None,
                    help='key script, e.g. "t,space*5,w*3,h,l,wait:2.5"')
@@ -164,7 +170,8 @@ def flight_spec(args: argparse.Namespace, *, url: str, log_path: Path | None,
     return FlightSpec(
         url=url, preset=preset, fmt=args.fmt, baud=args.baud,
         sim=SimVehicle(preset=preset, seed=args.seed, loss=args.loss or "none",
-                       estimator=args.estimator),
+                       estimator=args.estimator, setup=args.setup, rig=args.rig,
+                       spikes=args.spikes),
         realtime=args.realtime, script=args.key_script, duration_s=args.duration,
         peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut,
         signing_key=args.signing_key)

@@ -8,13 +8,26 @@ from protocol.wire_format import WireFormat
 
 from .common import add_preset_option, nonneg_int, positive_float, probability, write_json
 
+#: The tuning rig's free axes (the plant's ``RIG_FREE_STATES``).
+RIG_AXES = ("roll", "pitch", "yaw", "z")
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("sim", help="fly a headless scenario in lockstep",
                               description="Fly a scenario against the embedded simulated "
                                           "vehicle in lockstep (deterministic for a seed).")
-    p.add_argument("scenario", choices=("hover", "step", "ellipse"))
+    p.add_argument("scenario", choices=("hover", "step", "ellipse", "endurance"))
     add_preset_option(p)
+    p.add_argument("--setup", default=None, metavar="N",
+                   help="fly the preset's power-train setup N (BLDC motors on a LiPo that "
+                        "sags); endurance: a comma-separated list, default every setup")
+    p.add_argument("--rig", choices=RIG_AXES, default=None,
+                   help="on the tuning rig with only this axis free (step: a step of that "
+                        "axis beside the linear model's response)")
+    p.add_argument("--spikes", default=None, metavar="SPEC",
+                   help="motor-current spikes rate_hz=R,amp_a=A,dur_ms=D (needs --setup)")
+    p.add_argument("--plot", metavar="DIR", help="endurance: write the power and energy "
+                                                 "figures (the thesis's Fig. 14-15) here")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="simulated seconds (default: per scenario)")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="N")
@@ -46,7 +59,9 @@ def register(subparsers) -> None:
                                       "(default 30; the thesis's 10 costs phase margin)")
     p.add_argument("--axis", dest="step_axis", choices=("x", "y", "z"), default="x",
                    help="axis of the step scenario (z climbs)")
-    p.add_argument("--step-m", type=positive_float, default=2.0, metavar="M")
+    p.add_argument("--step-m", type=positive_float, default=None, metavar="M",
+                   help="step size (default 2 m; on the rig 0.5 m, or 30 degrees of yaw "
+                        "given in radians)")
     p.add_argument("--speed", type=positive_float, default=2.0, metavar="M_S",
                    help="ellipse cruise speed")
     p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
@@ -54,29 +69,99 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from protocol.errors import ConfigError
     from protocol.preset import load_preset
 
-    from ..sim.runner import SimOptions, run_scenario
+    if args.scenario == "endurance":
+        return _endurance(args)
+    if args.plot is not None:
+        raise ConfigError("--plot draws the endurance figures", key="--plot")
+    params = load_preset(args.preset, setup=args.setup)
+    if args.rig is not None:
+        return _rig_step(args, params)
+    from ..sim.runner import run_scenario
 
-    params = load_preset(args.preset)
-    extra = {} if args.rate_cutoff_hz is None else {"rate_cutoff_hz": args.rate_cutoff_hz}
-    options = SimOptions(scenario=args.scenario, duration_s=args.duration, seed=args.seed,
-                         controller=args.controller, link=args.link, fmt=args.fmt,
-                         step_axis=args.step_axis, step_m=args.step_m, speed_m_s=args.speed,
-                         data_rate=args.data_rate, loss=args.loss,
-                         cut_link_at_s=args.cut_link_at,
-                         failsafe_timeout_s=args.failsafe_timeout,
-                         serial_garble=args.serial_garble, latency_comp=args.latency_comp,
-                         estimator=args.estimator, **extra)
+    options = _options(args)
     if args.link == "ideal" and (args.loss != "none" or args.cut_link_at is not None
                                  or args.serial_garble):
-        from protocol.errors import ConfigError
         raise ConfigError("--loss, --cut-link-at and --serial-garble need --link nrf24")
     result = run_scenario(params, options)
     write_json(result, args.json)
     if args.json != "-":
         print(summary_line(result))
     return 0
+
+
+def _options(args: argparse.Namespace):
+    from ..sim.runner import SimOptions
+
+    extra = {} if args.rate_cutoff_hz is None else {"rate_cutoff_hz": args.rate_cutoff_hz}
+    return SimOptions(scenario=args.scenario, duration_s=args.duration, seed=args.seed,
+                      controller=args.controller, link=args.link, fmt=args.fmt,
+                      step_axis=args.step_axis,
+                      step_m=2.0 if args.step_m is None else args.step_m,
+                      speed_m_s=args.speed, data_rate=args.data_rate, loss=args.loss,
+                      cut_link_at_s=args.cut_link_at, failsafe_timeout_s=args.failsafe_timeout,
+                      serial_garble=args.serial_garble, latency_comp=args.latency_comp,
+                      estimator=args.estimator, spikes=args.spikes, **extra)
+
+
+def _endurance(args: argparse.Namespace) -> int:
+    from protocol.preset import load_preset, preset_setups
+
+    from ..sim.endurance import run_endurance
+
+    names = (tuple(n.strip() for n in args.setup.split(",")) if args.setup
+             else preset_setups(args.preset))
+    if not names:
+        from protocol.errors import ConfigError
+        raise ConfigError(f"preset {args.preset} has no power-train setups", key="--setup")
+    params = {name: load_preset(args.preset, setup=name) for name in names}
+    result, series = run_endurance(params, speed_m_s=args.speed, seed=args.seed)
+    if args.plot is not None:
+        from ..sim.endurance_plots import write_endurance_plots
+        result["plots"] = write_endurance_plots(args.plot, result, series)
+    write_json(result, args.json)
+    if args.json != "-":
+        for name, r in result["setups"].items():
+            print(endurance_line(name, r))
+    return 0
+
+
+def endurance_line(name: str, r: dict) -> str:
+    spent = "" if r["spent"] else " (pack not spent: time limit)"
+    return (f"setup {name}: flight time {r['flight_time_s'] / 60.0:.1f} min{spent}, "
+            f"{r['laps']:.0f} laps, max motor current {r['max_current_a']:.1f} A, max motor "
+            f"voltage {r['max_voltage_v']:.1f} V, mean power {r['rated_power_w']:.0f} W, peak "
+            f"{r['peak_power_w']:.0f} W, pack {r['min_pack_voltage_v']:.2f} V at the end, "
+            f"{r['sim_rtf']:.0f}x real time")
+
+
+def _rig_step(args: argparse.Namespace, params) -> int:
+    from protocol.errors import ConfigError
+
+    from ..sim.rig_test import RIG_DURATION_S, run_rig_step
+
+    if args.scenario not in ("step", "hover"):
+        raise ConfigError("--rig runs a step or a hold (quadgs sim step|hover --rig AXIS)",
+                          key="--rig")
+    step = 0.0 if args.scenario == "hover" else args.step_m
+    result = run_rig_step(params, args.rig, _options(args), step=step,
+                          duration_s=args.duration or RIG_DURATION_S)
+    write_json(result, args.json)
+    if args.json != "-":
+        nl, lin = result["nonlinear"], result["linear"]
+        print(f"{result['preset']} rig {result['rig']} ({result['state']} free): final "
+              f"{nl['final']:.4f} (linear {lin['final']:.4f}), overshoot "
+              f"{nl['overshoot_pct']:.1f} % (linear {lin['overshoot_pct']:.1f} %), rise "
+              f"{_rise(nl)} (linear {_rise(lin)}), max difference "
+              f"{result['max_abs_difference']:.4f}, locked states held: "
+              f"{result['locked_held']}")
+    return 0
+
+
+def _rise(fig: dict) -> str:
+    return "-" if fig["rise_time_s"] is None else f"{fig['rise_time_s']:.2f} s"
 
 
 def _settle(value) -> str:

@@ -56,6 +56,13 @@ class SimVehicle:
     cut_link_at_s : float or None
         The air goes silent at this time (a link cut).
     failsafe_timeout_s : float
+    setup : str or None
+        The preset's power-train setup flown (None: the plain motor lag), for a vehicle in
+        another process.
+    rig : str or None
+        The vehicle sits on the tuning rig with this axis free.
+    spikes : str or None
+        Motor-current spikes, ``rate_hz=R,amp_a=A,dur_ms=D``.
     """
 
     preset: str = "kth"
@@ -68,6 +75,9 @@ class SimVehicle:
     state12: tuple[float, ...] | None = None
     cut_link_at_s: float | None = None
     failsafe_timeout_s: float = 0.5
+    setup: str | None = None
+    rig: str | None = None
+    spikes: str | None = None
 
 
 @dataclass(frozen=True)

@@ -49,19 +49,25 @@ def _hover_start():
 
 
 def plant_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]:
-    """Plant alone: compiled RK4 advanced in 10 ms chunks vs per-step numpy."""
+    """Plant alone: compiled RK4 advanced in 10 ms chunks vs per-step numpy, and the plant with
+    the kth drone's power train (BLDC motors on the LiPo) beside the plain one."""
     params = load_preset("kth")
     plant = Plant(params, state12=_hover_start(), hovering=True)
     plant.advance_to(10_000)  # compile/load outside the timing
     period = params.rates.control_period_us
     n = int(sim_s * 1e6 / period)
 
-    def fast():
-        t0 = plant.t_us
-        for k in range(n):
-            plant.advance_to(t0 + (k + 1) * period)
+    def chunks(p: Plant):
+        def run():
+            t0 = p.t_us
+            for k in range(n):
+                p.advance_to(t0 + (k + 1) * period)
+        return run
 
-    rtf = sim_s / _best_of(fast)
+    rtf = sim_s / _best_of(chunks(plant))
+    powered = Plant(load_preset("kth", setup="kth"), state12=_hover_start(), hovering=True)
+    powered.advance_to(10_000)
+    rtf_powered = sim_s / _best_of(chunks(powered))
     slow = NumpyPlant(params, _hover_start(), hover_command=plant.hover_command())
     steps = int(baseline_s * params.rates.plant_hz)
     rtf_base = baseline_s / _best_of(lambda: [slow.step() for _ in range(steps)])
@@ -69,6 +75,8 @@ def plant_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]
     yield "plant_rtf_numpy_baseline", rtf_base, "x"
     yield "plant_speedup", rtf / rtf_base, "ratio"
     yield "plant_step_us", 1e6 / (rtf * params.rates.plant_hz), "us"
+    yield "plant_powered_rtf", rtf_powered, "x"
+    yield "plant_powered_vs_plain", rtf_powered / rtf, "ratio"
 
 
 def closed_loop_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]:

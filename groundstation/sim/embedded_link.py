@@ -13,11 +13,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from firmware_sim.pixhawk import EstimateNoise, PixhawkVehicle
 from firmware_sim.pixhawk.vehicle import DEFAULT_EPOCH_UNIX_US
 from firmware_sim.plant import Plant
+from firmware_sim.plant.spikes import SpikeSpec
 from firmware_sim.scheduler import Scheduler, Signal, WallPacer, s_to_us
-from firmware_sim.vehicle import ArduinoVehicle
+from firmware_sim.vehicle import N_STREAMS, STREAM_SPIKES, ArduinoVehicle, spike_train
 from protocol.errors import ConfigError
 from protocol.mavlink import SigningKey
 from protocol.preset import VehicleParams
@@ -108,7 +111,12 @@ def build_vehicle(scheduler: Scheduler, params: VehicleParams, fmt: WireFormat,
     return ArduinoVehicle(scheduler, params, fmt=fmt, data_rate=sim.data_rate, loss=sim.loss,
                           seed=sim.seed, failsafe_timeout_s=sim.failsafe_timeout_s,
                           serial_byte_error_rate=sim.serial_garble, state12=sim.state12,
-                          airborne=sim.state12 is not None, estimator=sim.estimator, **extra)
+                          airborne=sim.state12 is not None, estimator=sim.estimator,
+                          rig=sim.rig, spikes=_spike_spec(sim), **extra)
+
+
+def _spike_spec(sim: SimVehicle) -> SpikeSpec | None:
+    return None if sim.spikes is None else SpikeSpec.parse(sim.spikes)
 
 
 def open_embedded(target: str, request: LinkRequest) -> OpenedLink:
@@ -137,7 +145,10 @@ def _open_ideal(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
                           "plant's true state)", key="--estimator")
     params = request.params
     plant = Plant(params, state12=sim.state12, hovering=sim.state12 is not None,
-                  on_ground=sim.state12 is None)
+                  on_ground=sim.state12 is None, rig=sim.rig,
+                  spikes=spike_train(_spike_spec(sim), params,
+                                     np.random.SeedSequence(sim.seed).spawn(N_STREAMS)[
+                                         STREAM_SPIKES]))
     scheduler.add_world(plant)
     link = IdealLink(scheduler, fmt=fmt)
     vehicle = IdealVehicle(scheduler, plant, link, armed=sim.state12 is not None)
@@ -168,6 +179,9 @@ def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
 def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, scheduler: Scheduler,
                   pacer: WallPacer | None) -> OpenedLink:
     """The Pixhawk-class vehicle over MAVLink, its datagrams carried in memory."""
+    if sim.rig is not None or sim.spikes is not None:
+        raise ConfigError("--rig and --spikes are for the Arduino drone (embedded:nrf24 or "
+                          "embedded:ideal)", key="--rig")
     signing = SigningKey.read(request.signing_key) if request.signing_key else None
     noise = EstimateNoise.none() if sim.estimator == "truth" else EstimateNoise()
     vehicle = PixhawkVehicle(scheduler, request.params, seed=sim.seed, signing=signing,

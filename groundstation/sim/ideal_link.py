@@ -32,7 +32,7 @@ def sample_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) 
     """
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
     return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
-                               plant.params.battery_v, armed, False, True, True))
+                               plant.battery_v, armed, False, True, True))
 
 
 @dataclass(frozen=True)

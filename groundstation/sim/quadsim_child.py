@@ -42,6 +42,9 @@ def quadsim_argv(sim: SimVehicle, fmt: WireFormat) -> list[str]:
             "--loss", sim.loss, "--estimator", sim.estimator, "--data-rate", sim.data_rate,
             "--failsafe-timeout", f"{sim.failsafe_timeout_s:g}",
             "--serial-error-rate", f"{sim.serial_garble:g}"]
+    for option, value in (("--setup", sim.setup), ("--rig", sim.rig), ("--spikes", sim.spikes)):
+        if value is not None:
+            argv += [option, str(value)]
     return argv
 
 

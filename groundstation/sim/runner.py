@@ -51,6 +51,8 @@ class SimOptions:
     latency_comp: bool = True
     estimator: str = "truth"
     rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ
+    rig: str | None = None
+    spikes: str | None = None
 
     def __post_init__(self):
         if self.estimator not in ESTIMATORS:
@@ -68,7 +70,8 @@ class SimOptions:
                           rate_cutoff_hz=self.rate_cutoff_hz if self.link == "nrf24" else None,
                           state12=tuple(float(v) for v in scenario.state0),
                           cut_link_at_s=self.cut_link_at_s,
-                          failsafe_timeout_s=self.failsafe_timeout_s)
+                          failsafe_timeout_s=self.failsafe_timeout_s, rig=self.rig,
+                          spikes=self.spikes)
 
 
 class ScenarioRun:

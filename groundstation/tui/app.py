@@ -69,6 +69,8 @@ class GroundStationApp(App):
         Redraw rate; None: only when :meth:`refresh_panels` is called (deterministic tests).
     handle_signals : bool
         SIGHUP/SIGTERM/SIGINT end the flight safely (a closed terminal); the real run sets it.
+    rig : str or None
+        The free axis when the vehicle sits on the tuning rig (shown in the header).
 
     Attributes
     ----------
@@ -99,10 +101,12 @@ class GroundStationApp(App):
     ]
 
     def __init__(self, backend, *, vehicle_label: str = "",
-                 refresh_hz: float | None = REFRESH_HZ, handle_signals: bool = False):
+                 refresh_hz: float | None = REFRESH_HZ, handle_signals: bool = False,
+                 rig: str | None = None):
         super().__init__()
         self.backend = backend
         self.vehicle_label = vehicle_label
+        self.rig = rig
         self.refresh_hz = refresh_hz
         self.handle_signals = handle_signals
         self.last_snapshot: FlightSnapshot | None = None
@@ -145,7 +149,7 @@ class GroundStationApp(App):
         snap = self.backend.snapshot()
         self.last_snapshot = snap
         self.refreshes += 1
-        self._header.update(render_header(snap, self.vehicle_label))
+        self._header.update(render_header(snap, self.vehicle_label, self.rig))
         for panel in self._panels:
             panel.show(snap)
         self._status.update(render_status(snap))

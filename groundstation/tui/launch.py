@@ -95,7 +95,7 @@ def fly_in_tui(spec: FlightSpec) -> CoreBackend:
     backend = start_backend(spec)
     _yield_to_the_flight()
     app = GroundStationApp(backend, vehicle_label=f"{backend.label}  log {spec.log_path}",
-                           handle_signals=True)
+                           handle_signals=True, rig=spec.sim.rig if spec.sim else None)
     try:
         app.run()
     finally:

@@ -45,11 +45,15 @@ def _num(value: float | None, fmt: str = "+7.2f") -> str:
     return "    n/a" if value is None or not math.isfinite(value) else format(value, fmt)
 
 
-def render_header(snap: FlightSnapshot, vehicle: str) -> Text:
+def render_header(snap: FlightSnapshot, vehicle: str, rig: str | None = None) -> Text:
+    """The top line; ``rig`` names the free axis when the vehicle sits on the tuning rig."""
     text = Text(no_wrap=True, overflow="ellipsis")
     text.append(" quadgs ", "bold reverse")
     text.append(" ")
     text.append(f" {snap.mode.value} ", MODE_STYLE[snap.mode])
+    if rig is not None:
+        text.append("  ")
+        text.append(f" RIG: {rig} free ", "bold black on yellow")
     if snap.quit_requested and not snap.done:
         text.append(" quitting ", "bold yellow")
     text.append(f"  t {snap.t_s:6.1f} s  ")

@@ -120,3 +120,11 @@ def test_the_view_keeps_the_cars_track_and_the_header_names_it(hovering):
     assert snap.track_car == ((30.0, -5.0), (31.0, -5.0), (32.0, -5.0))
     assert "car 27.5 m/s at   20 m" in render_header(snap, "sim").plain
     assert "car" in track_panel_render(snap, 40, 10).plain.splitlines()[-1]
+
+
+def test_the_header_says_which_axis_the_rig_leaves_free(hovering):
+    snap = FlightView().snapshot(hovering._status())
+    assert "RIG" not in render_header(snap, "sim").plain
+    header = render_header(snap, "sim", "pitch")
+    assert "RIG: pitch free" in header.plain
+    assert any(str(span.style) == "bold black on yellow" for span in header.spans)
