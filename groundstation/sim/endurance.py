@@ -105,6 +105,8 @@ class EnduranceRun:
                                               name="endurance")
 
     def _sample(self, now_us: int) -> None:
+        if now_us == 0:
+            return                          # nothing drawn before the first plant step
         reading = self.plant.power_reading()
         self.series.add(now_us / 1e6, reading, float(self.plant.x[11] - HOME_NED_M[2]))
         if reading.charge_mah >= self.usable_mah and self.spent_at_s is None:

@@ -106,3 +106,29 @@ def test_rig_step_follows_the_linear_model(axis):
     # stays within a fifth of the step of the linear response
     assert abs(nl["final"] - lin["final"]) < 0.05 * change
     assert r["max_abs_difference"] < 0.2 * change
+
+
+def test_spikes_through_the_10_hz_filter_shake_the_airframe_more_than_unfiltered():
+    from firmware_sim.plant.spikes import SpikeSpec
+    from groundstation.sim.spike_study import SpikeCase, fly_case
+
+    params = load_preset("kth", setup="kth")
+    spec = SpikeSpec.parse("rate_hz=4,amp_a=40,dur_ms=5")
+    quiet = fly_case(params, SpikeCase(None, None), duration_s=4.0)
+    raw = fly_case(params, SpikeCase(None, spec), duration_s=4.0)
+    slow = fly_case(params, SpikeCase(10.0, spec), duration_s=4.0)
+    assert quiet["q_rms_true_deg_s"] < 1e-6 and quiet["held"]
+    assert raw["spike_count"] == slow["spike_count"] > 5       # the same seeded train
+    assert raw["q_rms_true_deg_s"] > 1.0 and raw["held"] and slow["held"]
+    # the spikes are real motion of the airframe: a filter on the measurement cannot take them
+    # out, and the 10 Hz filter's lag lets the loop reject them worse
+    assert slow["q_rms_true_deg_s"] > 1.5 * raw["q_rms_true_deg_s"]
+    assert slow["q_rms_seen_deg_s"] > 0.8 * slow["q_rms_true_deg_s"]
+
+
+def test_spike_study_cli_is_one_line_on_bad_input(capsys):
+    from groundstation.sim.spike_study import main as study_main
+
+    assert study_main(["--amplitudes", "x"]) == 2
+    err = capsys.readouterr().err
+    assert "--amplitudes" in err and err.count("\n") == 1
