@@ -93,6 +93,8 @@ class Plant:
         self.spikes = spikes
         self._spike_a = np.zeros(4)
         self._free = free_mask(rig)
+        # a rig that holds the position holds the weight too: the accelerometer feels only g
+        self._held_in_place = rig is not None and self._free[9:12].sum() == 0
         self._extended = params.power is not None or rig is not None
         if spikes is not None and params.power is None:
             raise ConfigError("motor-current spikes need a power-train setup", key="--spikes")
@@ -231,9 +233,9 @@ class Plant:
         x = self.x
         rot = rot_body_to_ned(x[0], x[1], x[2])
         g = self.prm[dyn.P_G]
-        if self.on_ground:
+        if self.on_ground or self._held_in_place:
             accel = np.zeros(3)
-            f_spec = rot.T @ np.array([0.0, 0.0, -g])  # the ground holds the weight
+            f_spec = rot.T @ np.array([0.0, 0.0, -g])  # the ground (or the rig) holds it
         else:
             f_spec = np.empty(3)
             dyn.specific_force_frd(x, self.prm, self.alloc, self.ext, f_spec)

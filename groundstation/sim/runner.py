@@ -175,6 +175,14 @@ def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
     result["sim_rtf"] = scenario.duration_s / wall_s if wall_s > 0 else float("inf")
     result["final_state"] = {"pos_ned_m": [float(v) for v in run.plant.x[9:12]],
                              "on_ground": run.plant.on_ground}
+    reading = run.plant.power_reading()
+    if reading is not None:
+        # the setup's power train at the end of the flight, and its peaks over the flight
+        result["power"] = {"setup": params.power.name, "pack_v": reading.bus_v,
+                           "pack_a": reading.bus_a, "power_w": reading.power_w,
+                           "motor_a": list(reading.motor_a), "motor_v": list(reading.motor_v),
+                           "charge_mah": reading.charge_mah, "energy_j": reading.energy_j,
+                           **run.plant.power.extremes()}
     return _jsonable(result)
 
 

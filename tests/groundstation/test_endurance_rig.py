@@ -132,3 +132,23 @@ def test_spike_study_cli_is_one_line_on_bad_input(capsys):
     assert study_main(["--amplitudes", "x"]) == 2
     err = capsys.readouterr().err
     assert "--amplitudes" in err and err.count("\n") == 1
+
+
+def test_a_key_script_turns_the_heading_on_the_yaw_rig_and_nothing_else_moves():
+    from groundstation.flight import FlightSpec, build_flight
+    from groundstation.links.registry import SimVehicle
+    from groundstation.teleop.script import parse_key_script
+
+    spec = FlightSpec(url="embedded:nrf24", sim=SimVehicle(rig="yaw", estimator="kf"),
+                      script=parse_key_script("t,wait:3,e*3,wait:3,l"))
+    flight = build_flight(spec)
+    try:
+        flight.run(limit_s=40.0)
+    finally:
+        flight.close("done")
+    result = flight.result()
+    plant = flight.opened.vehicle.plant
+    assert result["final_mode"] == "LANDED" and result["duration_s"] < 20.0
+    # three presses of E: the heading reference is 30 degrees on; the rig held the rest
+    assert np.degrees(plant.x[2]) == pytest.approx(29.0, abs=2.0)
+    assert np.array_equal(plant.x[[0, 1, 3, 4, 6, 7, 8, 9, 10, 11]], np.zeros(10))
