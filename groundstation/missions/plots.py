@@ -19,8 +19,14 @@ LEUVEN_AVERAGES_S = {("lqr", False): 3.743, ("lqr-i", False): 3.850, ("lqg", Fal
                      ("lqr", True): 3.329, ("lqr-i", True): 4.057, ("lqg", True): 4.207}
 
 
-def write_plots(directory: str, batch, result: dict, per_trial: list[dict]) -> list[str]:
-    """Write the batch's figures into ``directory`` (created); their paths."""
+def plot_directory(directory: str):
+    """``(pyplot on the Agg backend, the Path of directory, created)`` for a ``--plot DIR``.
+
+    Raises
+    ------
+    ConfigError
+        The directory cannot be made.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,6 +38,12 @@ def write_plots(directory: str, batch, result: dict, per_trial: list[dict]) -> l
     except OSError as exc:
         raise ConfigError(f"cannot make the plot directory ({exc.strerror})",
                           source=directory, key="--plot") from exc
+    return plt, out
+
+
+def write_plots(directory: str, batch, result: dict, per_trial: list[dict]) -> list[str]:
+    """Write the batch's figures into ``directory`` (created); their paths."""
+    plt, out = plot_directory(directory)
     written = []
 
     def save(fig, name: str) -> None:

@@ -139,10 +139,22 @@ class EnduranceRun:
             "peak_power_w": ext["peak_power_w"], "max_pack_current_a": ext["max_bus_a"],
             "min_pack_voltage_v": ext["min_bus_v"],
             "energy_j": s.energy_j[-1] if s.energy_j else 0.0,
+            # the thesis's criterion (its Fig. 15): the energy drawn reaches the usable charge
+            # at the nominal voltage; a pack that rests above its nominal voltage for most of
+            # the flight crosses it before the charge is spent
+            "energy_threshold_time_s": _first_crossing(s.t_s, s.energy_j,
+                                                       power.battery.usable_energy_j),
             "max_height_error_m": float(z_err.max()),
             "laps": self.run.scenario.trajectory.laps_at(flown_s),
             "sim_rtf": flown_s / wall_s if wall_s > 0 else float("inf"),
         }
+
+
+def _first_crossing(t_s: list, values: list, level: float) -> float | None:
+    for t, v in zip(t_s, values, strict=True):
+        if v >= level:
+            return t
+    return None
 
 
 def run_endurance(params_by_setup: dict[str, VehicleParams], *, speed_m_s: float = 2.0,

@@ -9,22 +9,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from protocol.errors import ConfigError
+from ..missions.plots import plot_directory
 
 
 def write_endurance_plots(directory: str, result: dict, series: dict) -> list[str]:
     """Write ``endurance_<setup>_power.png`` and ``endurance_<setup>_energy.png``; their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(directory)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot make the plot directory ({exc.strerror})",
-                          source=directory, key="--plot") from exc
+    plt, out = plot_directory(directory)
     written = []
     for name, s in series.items():
         figures = result["setups"][name]
@@ -44,6 +34,8 @@ def write_endurance_plots(directory: str, result: dict, series: dict) -> list[st
         ax.plot(s.t_s, s.energy_j, color="green", label="energy drawn")
         ax.axhline(figures["battery"]["usable_energy_j"], color="red", ls=":",
                    label="threshold (usable charge at nominal voltage)")
+        if figures["energy_threshold_time_s"] is not None:
+            ax.axvline(figures["energy_threshold_time_s"], color="red", lw=0.6, alpha=0.5)
         ax.set_xlabel("time, s")
         ax.set_ylabel("energy, J")
         ax.set_title(f"setup {name}: {figures['flight_time_s'] / 60.0:.1f} min", fontsize=9)
