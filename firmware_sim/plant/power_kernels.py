@@ -53,7 +53,7 @@ def open_circuit_v(soc_pts, ocv_v, soc):
     return ocv_v[n - 1]
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1])", cache=True)
+@njit("void(f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1])", cache=True, inline="always")
 def bus(x, cmd, pwr, e_v, spike, cur):
     """Solve the pack and the four motors for their currents at rotor speeds ``x[12:16]``.
 
@@ -86,7 +86,7 @@ def bus(x, cmd, pwr, e_v, spike, cur):
 
 
 @njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], "
-      "f8[::1], f8[::1], f8[::1])", cache=True)
+      "f8[::1], f8[::1], f8[::1])", cache=True, inline="always")
 def derivative_powered(x, cmd, prm, alloc, spin, ext, pwr, e_v, spike, free, dx, cur):
     """dx/dt with the power train driving the rotors and the rig's locked states held.
 
@@ -114,7 +114,7 @@ def derivative_powered(x, cmd, prm, alloc, spin, ext, pwr, e_v, spike, free, dx,
         dx[i] *= free[i]
 
 
-@njit("void(f8[::1], f8[::1])", cache=True)
+@njit("void(f8[::1], f8[::1])", cache=True, inline="always")
 def _record(cur, pst):
     v, a = cur[C_BUS_V], cur[C_BUS_A]
     pst[S_BUS_V] = v

@@ -153,12 +153,16 @@ def _rig_step(args: argparse.Namespace, params) -> int:
     write_json(result, args.json)
     if args.json != "-":
         nl, lin = result["nonlinear"], result["linear"]
+        # angles in degrees on the screen (the JSON keeps SI), height in metres
+        k, unit = (1.0, "m") if result["state"] == "z" else (57.29577951308232, "deg")
+        rate = result["rate"]
         print(f"{result['preset']} rig {result['rig']} ({result['state']} free): final "
-              f"{nl['final']:.4f} (linear {lin['final']:.4f}), overshoot "
+              f"{nl['final'] * k:.3f} {unit} (linear {lin['final'] * k:.3f}), overshoot "
               f"{nl['overshoot_pct']:.1f} % (linear {lin['overshoot_pct']:.1f} %), rise "
               f"{_rise(nl)} (linear {_rise(lin)}), max difference "
-              f"{result['max_abs_difference']:.4f}, locked states held: "
-              f"{result['locked_held']}")
+              f"{result['max_abs_difference'] * k:.3f} {unit}; {rate['state']} RMS "
+              f"{rate['rms_true_deg_s']:.2f} deg/s (seen {rate['rms_seen_deg_s']:.2f}), "
+              f"{result['spike_count']} spikes, locked states held: {result['locked_held']}")
     return 0
 
 

@@ -65,8 +65,15 @@ def plant_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]
         return run
 
     rtf = sim_s / _best_of(chunks(plant))
-    powered = Plant(load_preset("kth", setup="kth"), state12=_hover_start(), hovering=True)
-    powered.advance_to(10_000)
+    # the power train beside the plain plant, both started level and high enough to stay in
+    # the air for the whole run (resting on the ground skips the integration)
+    level = np.zeros(12)
+    level[11] = -200.0
+    plain_level = Plant(params, state12=level, hovering=True)
+    powered = Plant(load_preset("kth", setup="kth"), state12=level, hovering=True)
+    for p in (plain_level, powered):
+        p.advance_to(10_000)
+    rtf_level = sim_s / _best_of(chunks(plain_level))
     rtf_powered = sim_s / _best_of(chunks(powered))
     slow = NumpyPlant(params, _hover_start(), hover_command=plant.hover_command())
     steps = int(baseline_s * params.rates.plant_hz)
@@ -76,7 +83,7 @@ def plant_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]
     yield "plant_speedup", rtf / rtf_base, "ratio"
     yield "plant_step_us", 1e6 / (rtf * params.rates.plant_hz), "us"
     yield "plant_powered_rtf", rtf_powered, "x"
-    yield "plant_powered_vs_plain", rtf_powered / rtf, "ratio"
+    yield "plant_powered_vs_plain", rtf_powered / rtf_level, "ratio"
 
 
 def closed_loop_figures(sim_s: float = 30.0, baseline_s: float = 3.0) -> Iterator[Row]:
