@@ -152,3 +152,21 @@ def test_a_key_script_turns_the_heading_on_the_yaw_rig_and_nothing_else_moves():
     # three presses of E: the heading reference is 30 degrees on; the rig held the rest
     assert np.degrees(plant.x[2]) == pytest.approx(29.0, abs=2.0)
     assert np.array_equal(plant.x[[0, 1, 3, 4, 6, 7, 8, 9, 10, 11]], np.zeros(10))
+
+
+def test_the_tuis_quadsim_child_is_asked_for_the_setup_rig_and_spikes():
+    from firmware_sim.cli import _build, build_parser
+    from groundstation.links.registry import SimVehicle
+    from groundstation.sim.quadsim_child import quadsim_argv
+    from protocol.wire_format import WireFormat
+
+    sim = SimVehicle(setup="kth", rig="yaw", spikes="rate_hz=2,amp_a=10,dur_ms=3")
+    argv = quadsim_argv(sim, WireFormat.BINARY)
+    args = build_parser().parse_args(argv[3:])          # after "python -m firmware_sim.cli"
+    assert (args.setup, args.rig, args.spikes) == ("kth", "yaw", sim.spikes)
+    _, vehicle = _build(args)
+    plant = vehicle.plant
+    assert plant.rig == "yaw" and plant.params.power.name == "kth"
+    assert plant.spikes.spec.amplitude_a == 10.0
+    plain = build_parser().parse_args(quadsim_argv(SimVehicle(), WireFormat.BINARY)[3:])
+    assert (plain.setup, plain.rig, plain.spikes) == (None, None, None)
