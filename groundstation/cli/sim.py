@@ -161,7 +161,7 @@ def _rig_step(args: argparse.Namespace, params) -> int:
               f"{nl['overshoot_pct']:.1f} % (linear {lin['overshoot_pct']:.1f} %), rise "
               f"{_rise(nl)} (linear {_rise(lin)}), max difference "
               f"{result['max_abs_difference'] * k:.3f} {unit}; {rate['state']} RMS "
-              f"{rate['rms_true_deg_s']:.2f} deg/s (seen {rate['rms_seen_deg_s']:.2f}), "
+              f"{rate['rms_true']:.2f} {rate['unit']} (seen {rate['rms_seen']:.2f}), "
               f"{result['spike_count']} spikes, locked states held: {result['locked_held']}")
     return 0
 

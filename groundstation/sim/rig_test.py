@@ -79,7 +79,8 @@ def linear_rig_response(params: VehicleParams, axis: str, ref_after: np.ndarray,
 
     The design's discrete gain on its continuous model discretised at the loop rate, with the
     states the rig holds kept at their start; position errors clipped as the controller clips
-    them.
+    them.  Integral action is left out (the ``lqr-i`` gain's integrator columns are not run):
+    compare against ``lqr`` or ``lqr-c``.
     """
     design = design_for_controller(params, controller)
     model = design.model
@@ -118,7 +119,8 @@ def run_rig_step(params: VehicleParams, axis: str, options: SimOptions, *,
     linear model beside it.
 
     Besides the step figures: the RMS of the free axis's rate (true, and as the controller saw
-    it: through the drone's Butterworth filter when it runs an estimator) from the step on, and
+    it: through the drone's Butterworth filter when it runs an estimator) from the step on
+    (deg/s; m/s on the height rig), and
     the largest excursion of the free state from its reference, for the spike studies.
     """
     traj, ref_after = rig_step(axis, step)
@@ -156,9 +158,9 @@ def run_rig_step(params: VehicleParams, axis: str, options: SimOptions, *,
             "nonlinear": step_figures(t, sim, start), "linear": step_figures(t, lin, start),
             "max_abs_difference": float(np.max(np.abs(sim - lin))),
             "rms_difference": float(np.sqrt(np.mean((sim - lin) ** 2))),
-            "rate": {"state": STATE_NAMES[rate_state],
-                     "rms_true_deg_s": _rms_deg(np.asarray(rates)[after]),
-                     "rms_seen_deg_s": _rms_deg(np.asarray(seen)[after])},
+            "rate": {"state": STATE_NAMES[rate_state], "unit": _rate_unit(axis),
+                     "rms_true": _rms(np.asarray(rates)[after], axis),
+                     "rms_seen": _rms(np.asarray(seen)[after], axis)},
             "max_excursion": float(np.max(np.abs(sim - ref_free))),
             "locked_held": bool(np.allclose(run.plant.x[_locked(axis)], state0[_locked(axis)])),
             "sim_rtf": duration_s / wall_s if wall_s > 0 else float("inf"),
@@ -174,8 +176,14 @@ def _spike_count(run: ScenarioRun) -> int:
     return 0 if spikes is None else spikes.count
 
 
-def _rms_deg(values: np.ndarray) -> float:
-    return float(np.degrees(np.sqrt(np.mean(values ** 2)))) if values.size else 0.0
+def _rate_unit(axis: str) -> str:
+    return "m/s" if axis == "z" else "deg/s"
+
+
+def _rms(values: np.ndarray, axis: str) -> float:
+    """RMS of a rate, deg/s (m/s for the height rig's w)."""
+    rms = float(np.sqrt(np.mean(values ** 2))) if values.size else 0.0
+    return rms if axis == "z" else math.degrees(rms)
 
 
 def _locked(axis: str) -> list[int]:
