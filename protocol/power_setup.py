@@ -14,7 +14,14 @@ import dataclasses
 import math
 
 from .errors import PresetError
-from .power_train import BldcMotor, EscRating, LipoPack, MotorModel, PowerTrain
+from .power_train import (
+    BldcMotor,
+    EnduranceFigures,
+    EscRating,
+    LipoPack,
+    MotorModel,
+    PowerTrain,
+)
 
 #: Most points an open-circuit-voltage table may have (the plant kernel's fixed buffer).
 MAX_OCV_POINTS = 32
@@ -45,7 +52,7 @@ def apply_setup(params, doc: dict, name: str, reader):
     base = f"setups.{name}"
     power = PowerTrain(name=name, description=reader.str(f"{base}.description"),
                        motor=_motor(reader, base), esc=_esc(reader, base),
-                       battery=_battery(reader, base))
+                       battery=_battery(reader, base), reported=_reported(reader, base))
     rotors = dataclasses.replace(
         params.rotors, thrust_coeff=reader.pos(f"{base}.propeller.thrust_coeff"),
         torque_coeff=reader.pos(f"{base}.propeller.torque_coeff"),
@@ -71,6 +78,16 @@ def _motor(r, base: str) -> BldcMotor:
                      kt_nm_per_a=r.pos(f"{key}.kt_nm_per_a"),
                      resistance_ohm=r.pos(f"{key}.resistance_ohm"),
                      no_load_current_a=r.nonneg(f"{key}.no_load_current_a"))
+
+
+def _reported(r, base: str) -> EnduranceFigures | None:
+    key = f"{base}.reported"
+    if r.get(key, None) is None:
+        return None
+    return EnduranceFigures(flight_time_min=r.pos(f"{key}.flight_time_min"),
+                            max_current_a=r.pos(f"{key}.max_current_a"),
+                            max_voltage_v=r.pos(f"{key}.max_voltage_v"),
+                            rated_power_w=r.pos(f"{key}.rated_power_w"))
 
 
 def _esc(r, base: str) -> EscRating:

@@ -143,6 +143,9 @@ class PowerTrain:
     motor : BldcMotor
     esc : EscRating
     battery : LipoPack
+    reported : EnduranceFigures or None
+        What the setup's source reported for it flying the ellipse (the KTH thesis's Table 5),
+        to print beside the simulated figures.
     """
 
     name: str
@@ -150,6 +153,23 @@ class PowerTrain:
     motor: BldcMotor
     esc: EscRating
     battery: LipoPack
+    reported: EnduranceFigures | None = None
+
+
+@dataclass(frozen=True)
+class EnduranceFigures:
+    """A source's endurance figures for a setup (KTH thesis Table 5).
+
+    Attributes
+    ----------
+    flight_time_min, max_current_a, max_voltage_v, rated_power_w : float
+        Flight time (min), max motor current (A), max motor voltage (V), rated power (W).
+    """
+
+    flight_time_min: float
+    max_current_a: float
+    max_voltage_v: float
+    rated_power_w: float
 
 
 @dataclass(frozen=True)

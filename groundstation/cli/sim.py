@@ -129,6 +129,15 @@ def _endurance(args: argparse.Namespace) -> int:
 
 
 def endurance_line(name: str, r: dict) -> str:
+    line = _endurance_figures(name, r)
+    rep = r["reported"]
+    if rep is not None:
+        line += (f"\n  reported: {rep['flight_time_min']:.0f} min, {rep['max_current_a']:.0f} A, "
+                 f"{rep['max_voltage_v']:.0f} V, {rep['rated_power_w']:.0f} W")
+    return line
+
+
+def _endurance_figures(name: str, r: dict) -> str:
     spent = "" if r["spent"] else " (pack not spent: time limit)"
     crossed = r["energy_threshold_time_s"]
     energy = "" if crossed is None else f" (energy threshold at {crossed / 60.0:.1f} min)"

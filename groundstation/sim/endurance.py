@@ -146,6 +146,10 @@ class EnduranceRun:
                                                        power.battery.usable_energy_j),
             "max_height_error_m": float(z_err.max()),
             "laps": self.run.scenario.trajectory.laps_at(flown_s),
+            # the ESC ratings are recorded against, not enforced
+            "esc": {"continuous_a": power.esc.continuous_a, "burst_a": power.esc.burst_a,
+                    "over_burst": ext["max_motor_a"] > power.esc.burst_a},
+            "reported": None if power.reported is None else dataclasses.asdict(power.reported),
             "sim_rtf": flown_s / wall_s if wall_s > 0 else float("inf"),
         }
 

@@ -49,7 +49,10 @@ def test_endurance_cli_json_and_figures(tmp_path, capsys):
     assert main(["sim", "endurance", "--preset", str(preset), "--setup", "1,2",
                  "--json", str(out), "--plot", str(tmp_path / "fig")]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 2 and lines[0].startswith("setup 1: flight time")
+    assert len(lines) == 4 and lines[0].startswith("setup 1: flight time")
+    # beside each, what the thesis's Table 5 reported
+    assert lines[1] == "  reported: 18 min, 13 A, 6 V, 150 W"
+    assert lines[3] == "  reported: 7 min, 23 A, 8 V, 385 W"
     result = json.loads(out.read_text())
     one, two = result["setups"]["1"], result["setups"]["2"]
     for r in (one, two):

@@ -82,6 +82,12 @@ def test_bad_setup_values_name_their_key(old, new, key):
     assert key in str(err.value)
 
 
+def test_table_5_rides_with_the_thesis_setups_only():
+    assert load_preset("kth", setup="2").power.reported.flight_time_min == 7.0
+    assert load_preset("kth", setup="3").power.reported.rated_power_w == 160.0
+    assert load_preset("kth", setup="kth").power.reported is None
+
+
 def test_a_preset_without_a_setup_is_unchanged():
     plain = load_preset("kth")
     assert plain.power is None and plain.motors.omega_max_rad_s == 1800.0
