@@ -142,8 +142,9 @@ def _endurance_figures(name: str, r: dict) -> str:
     crossed = r["energy_threshold_time_s"]
     energy = "" if crossed is None else f" (energy threshold at {crossed / 60.0:.1f} min)"
     return (f"setup {name}: flight time {r['flight_time_s'] / 60.0:.1f} min{spent}{energy}, "
-            f"{r['laps']:.0f} laps, max motor current {r['max_current_a']:.1f} A, max motor "
-            f"voltage {r['max_voltage_v']:.1f} V, mean power {r['rated_power_w']:.0f} W, peak "
+            f"{r['laps']:.0f} laps, max motor current {r['max_current_a']:.1f} A (cruise "
+            f"{r['cruise_current_a']:.1f}), max motor voltage {r['max_voltage_v']:.1f} V (cruise "
+            f"{r['cruise_voltage_v']:.1f}), mean power {r['rated_power_w']:.0f} W, peak "
             f"{r['peak_power_w']:.0f} W, pack {r['min_pack_voltage_v']:.2f} V at the end, "
             f"{r['sim_rtf']:.0f}x real time")
 

@@ -135,6 +135,8 @@ class EnduranceRun:
             "spent": self.spent_at_s is not None,
             "flight_time_s": self.spent_at_s if self.spent_at_s is not None else flown_s,
             "max_current_a": ext["max_motor_a"], "max_voltage_v": ext["max_motor_v"],
+            # what the busiest motor needs lap after lap (the maxima include the start)
+            "cruise_current_a": _median(s.motor_a), "cruise_voltage_v": _median(s.motor_v),
             "rated_power_w": float(np.mean(s.power_w)) if s.power_w else 0.0,
             "peak_power_w": ext["peak_power_w"], "max_pack_current_a": ext["max_bus_a"],
             "min_pack_voltage_v": ext["min_bus_v"],
@@ -152,6 +154,10 @@ class EnduranceRun:
             "reported": None if power.reported is None else dataclasses.asdict(power.reported),
             "sim_rtf": flown_s / wall_s if wall_s > 0 else float("inf"),
         }
+
+
+def _median(values: list) -> float:
+    return float(np.median(values)) if values else 0.0
 
 
 def _first_crossing(t_s: list, values: list, level: float) -> float | None:
