@@ -1,4 +1,4 @@
-"""The drone's position/velocity Kalman filter (filterpy), multi-rate, with delayed GNSS fixes.
+"""The drone's position/velocity Kalman filter, multi-rate, with delayed GNSS fixes.
 
 Call order for the MCU loop (all times integer µs on the simulation clock):
 
@@ -12,20 +12,24 @@ With ``design.compensate_latency`` the fix is applied to the state as it was at 
 the predictions and baro updates since then are replayed from a short log: for a linear filter
 this gives exactly the estimate an undelayed fix would have given.
 
-filterpy keeps ``x`` as an (n, 1) column; every vector handed to it here is shaped (k, 1), since a
-1-D ``u`` in ``predict(u=...)`` silently turns ``x`` into an (n, n) matrix (FIELD-NOTES).
+The steps are filterpy's :class:`~filterpy.kalman.KalmanFilter` arithmetic
+(:mod:`.kalman_step`, held bit-identical to filterpy by the tests) without its copies: the
+states a delayed fix may return to are kept by reference, since no step modifies an array in
+place.  As in filterpy, ``x`` is an (n, 1) column and every vector is shaped (k, 1): a 1-D ``u``
+would silently turn ``x`` into an (n, n) matrix (FIELD-NOTES).
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from protocol.frames import rot_body_to_ned
 
+from .kalman_step import kf_predict, kf_update
 from .kf_designs import DiscreteModel, KfDesign
 
 _H_POS_XY = np.zeros((2, 9))
@@ -90,7 +94,9 @@ class PositionKf:
                  nominal_dt_us: int | None = None):
         self.design = design
         n = design.n_states
-        self._kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=3)
+        self._x = np.zeros((n, 1))
+        self._p = np.eye(n)
+        self._eye = np.eye(n)
         self._h_pos, self._h_vel, self._h_z = _H_POS_XY[:, :n], _H_VEL_XY[:, :n], _H_Z[:, :n]
         self._r_pos = np.eye(2) * design.gnss_pos_sigma_m ** 2
         self._r_vel = (None if design.gnss_vel_sigma_m_s is None
@@ -115,8 +121,8 @@ class PositionKf:
         x = np.zeros((n, 1))
         x[0:3, 0] = pos_ned_m
         x[3:6, 0] = vel_ned_m_s
-        self._kf.x = x
-        self._kf.P = np.diag(self.design.p0_diag).astype(float)
+        self._x = x
+        self._p = np.diag(self.design.p0_diag).astype(float)
         self._t_us = int(t_us)
         self._log.clear()
         self.last_gnss_t_us = None
@@ -137,7 +143,7 @@ class PositionKf:
         dv = _finite(delta_vel_ned_m_s, 3, "velocity change")
         states = {id(e.x_before): (e.x_before, e.t_before_us) for e in self._log
                   if e.x_before is not None}
-        states[id(self._kf.x)] = (self._kf.x, self._t_us)   # by identity: shift each array once
+        states[id(self._x)] = (self._x, self._t_us)   # by identity: shift each array once
         for x, t_us in states.values():
             x[0:3] += dp - dv * ((self._t_us - t_us) * 1e-6)
             x[3:6] += dv
@@ -160,7 +166,7 @@ class PositionKf:
         dt_us = int(t_us) - self._t_us
         if dt_us <= 0:
             raise ValueError(f"predict to t_us={t_us} is not after the estimate ({self._t_us})")
-        u = _finite(accel_ned_m_s2, 3, "acceleration")
+        u = _finite_column3(accel_ned_m_s2, "acceleration")
         self._apply(_Event(int(t_us), "predict", (u, dt_us)))
         self._prune()
 
@@ -190,8 +196,8 @@ class PositionKf:
     # -- outputs -------------------------------------------------------------------------
     def estimate(self) -> PositionEstimate:
         self._require_started()
-        x = self._kf.x[:, 0]
-        sig = np.sqrt(np.diag(self._kf.P))
+        x = self._x[:, 0]
+        sig = np.sqrt(np.diag(self._p))
         bias = x[6:9].copy() if self.design.n_states == 9 else np.zeros(3)
         return PositionEstimate(self._t_us, x[0:3].copy(), x[3:6].copy(), bias,
                                 sig[0:3].copy(), sig[3:6].copy())
@@ -204,7 +210,9 @@ class PositionKf:
             return False
         if now_us - self.last_gnss_t_us > gnss_timeout_s * 1e6:
             return False
-        return bool(np.all(np.sqrt(np.diag(self._kf.P)[:2]) < max_pos_sigma_m))
+        var_x, var_y = float(self._p[0, 0]), float(self._p[1, 1])
+        return (var_x >= 0.0 and var_y >= 0.0 and math.sqrt(var_x) < max_pos_sigma_m
+                and math.sqrt(var_y) < max_pos_sigma_m)
 
     # -- internals -----------------------------------------------------------------------
     def _require_started(self) -> None:
@@ -220,15 +228,15 @@ class PositionKf:
         return model
 
     def _apply(self, event: _Event) -> bool:
-        """Run one event on the filter, logging the state it started from."""
-        kf = self._kf
-        event.x_before, event.p_before = kf.x.copy(), kf.P.copy()
+        """Run one event on the filter, logging the state it started from (by reference: the
+        steps make new arrays)."""
+        event.x_before, event.p_before = self._x, self._p
         event.t_before_us = self._t_us
         ok = True
         if event.kind == "predict":
             u, dt_us = event.data
             f, bd, q = self._model(dt_us)
-            kf.predict(u=u, B=bd, F=f, Q=q)
+            self._x, self._p = kf_predict(self._x, self._p, f, bd, u, q)
             self._t_us = event.t_us
         elif event.kind == "baro":
             ok = self._gated_update(np.array([[event.data[0]]]), self._r_z, self._h_z, "baro")
@@ -241,15 +249,15 @@ class PositionKf:
         return ok
 
     def _gated_update(self, z: np.ndarray, r: np.ndarray, h: np.ndarray, kind: str) -> bool:
-        kf = self._kf
+        x, p = self._x, self._p
         gate = self.design.gate_nis
         if gate is not None:
-            innov = z - h @ kf.x
-            s = h @ kf.P @ h.T + r
+            innov = z - h @ x
+            s = h @ p @ h.T + r
             if (innov.T @ np.linalg.solve(s, innov)).item() > gate:
                 self.rejected[kind] += 1
                 return False
-        kf.update(z, R=r, H=h)
+        self._x, self._p = kf_update(x, p, z, r, h, self._eye)
         return True
 
     def _insert_delayed(self, event: _Event) -> bool:
@@ -262,7 +270,7 @@ class PositionKf:
             return self._apply(event)
         later = [log.pop() for _ in range(len(log) - idx)][::-1]
         first = later[0]
-        self._kf.x, self._kf.P, self._t_us = first.x_before, first.p_before, first.t_before_us
+        self._x, self._p, self._t_us = first.x_before, first.p_before, first.t_before_us
         ok = self._apply(event)
         for e in later:
             self._apply(e)
@@ -280,6 +288,15 @@ def _finite(values, n: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(col)):
         raise ValueError(f"{what} is not finite: {col.ravel().tolist()}")
     return col
+
+
+def _finite_column3(values, what: str) -> np.ndarray:
+    """Three values as a (3, 1) column, refusing NaN/inf (the per-IMU-sample path of
+    :func:`_finite`); any shape holding three values, as there."""
+    a, b, c = np.asarray(values, dtype=float).ravel().tolist()
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise ValueError(f"{what} is not finite: {[a, b, c]}")
+    return np.array([[a], [b], [c]])
 
 
 def body_velocity_frd(euler_rad, vel_ned_m_s) -> np.ndarray:

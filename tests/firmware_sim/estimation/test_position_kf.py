@@ -29,7 +29,7 @@ def test_state_stays_a_column_whatever_shape_the_inputs_have(design):
     kf.predict(np.array([[0.1], [0.2], [0.3]]), 2 * DT_US)
     kf.update_baro(-0.5)
     kf.update_gnss(np.array([0.1, 0.2, 9.9]), [0.0, 0.1], 2 * DT_US)
-    assert kf._kf.x.shape == (design.n_states, 1)
+    assert kf._x.shape == (design.n_states, 1)
     assert kf.estimate().pos_ned_m.shape == (3,)
 
 
@@ -145,7 +145,7 @@ def test_non_finite_inputs_are_refused_before_they_reach_the_state():
         kf.update_gnss([math.nan, math.nan], None, 0)
     with pytest.raises(ValueError):
         kf.update_baro(math.inf)
-    assert np.all(np.isfinite(kf._kf.x)) and kf.t_us == 0
+    assert np.all(np.isfinite(kf._x)) and kf.t_us == 0
 
 
 def test_healthy_needs_a_recent_fix():
