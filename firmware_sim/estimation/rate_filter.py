@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 
 class RateFilter:
@@ -34,6 +33,8 @@ class RateFilter:
             raise ValueError("cutoff must lie between 0 and the Nyquist frequency")
         self.cutoff_hz = float(cutoff_hz)
         self.fs_hz = float(fs_hz)
+        from scipy import signal  # a design-time import: a flight without the filter skips it
+
         self.b, self.a = signal.butter(2, cutoff_hz, fs=fs_hz)
         self._b0, self._b1, self._b2 = (float(c) for c in self.b)
         self._a1, self._a2 = float(self.a[1]), float(self.a[2])
@@ -61,6 +62,8 @@ class RateFilter:
 
     def response(self, f_hz: float) -> complex:
         """Frequency response H(e^{j 2 pi f / fs}) at ``f_hz``."""
+        from scipy import signal
+
         _, h = signal.freqz(self.b, self.a, worN=[f_hz], fs=self.fs_hz)
         return complex(h[0])
 
@@ -74,6 +77,8 @@ class RateFilter:
         Unwrapped from 0 Hz, so it is continuous: exactly 90 deg at the cut-off (the bilinear
         design prewarps there), 180 deg at Nyquist.
         """
+        from scipy import signal
+
         freqs = np.linspace(0.0, f_hz, 64)
         _, h = signal.freqz(self.b, self.a, worN=freqs, fs=self.fs_hz)
         return float(-np.degrees(np.unwrap(np.angle(h)))[-1])

@@ -4,12 +4,15 @@ One method, zero-order hold (the input held constant over each step, as the lapt
 are between cycles), shared by the LQR, the latency predictor, the observers and the loop-margin
 analysis.  (The vehicle discretises its own filters in :mod:`firmware_sim`; the import rules
 keep the two sides apart.)
+
+The arithmetic is ``scipy.signal.cont2discrete``'s for ``method="zoh"`` (the same block matrix
+and ``expm``, so the same bits), on scipy.linalg alone: scipy.signal costs a second to import.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import cont2discrete
+from scipy.linalg import expm
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -34,5 +37,6 @@ def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarr
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     n, m = b.shape
-    ad, bd, *_ = cont2discrete((a, b, np.eye(n), np.zeros((n, m))), dt_s, method="zoh")
-    return ad, bd
+    block = np.vstack((np.hstack((a, b)), np.hstack((np.zeros((m, n)), np.zeros((m, m))))))
+    em = expm(dt_s * block)[:n, :]
+    return em[:, :n], em[:, n:]

@@ -1,7 +1,10 @@
-"""LQR design with python-control: continuous, discrete at the loop rate, with integral action.
+"""LQR design: continuous, discrete at the loop rate, with integral action.
 
 Design offline, run ``u = u_ref - K (x - x_ref)`` in plain numpy in the loop (python-control's
-own advice).  The reference-input matrices Nx, Nu follow the Leuven case study §4.1; integral
+own advice).  The discrete gain every flight needs is python-control's ``dlqr`` without
+python-control: the same scipy Riccati solver on the same arguments (:func:`dlqr`, held equal to
+``control.dlqr`` bit for bit by the tests), because importing python-control (scipy.signal,
+matplotlib) took most of a flight's start-up; the continuous design still uses it.  The reference-input matrices Nx, Nu follow the Leuven case study §4.1; integral
 action on x, y, z augments the state with the integrated position error (forward Euler at the loop
 rate, as Leuven does).
 """
@@ -10,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from protocol.errors import ConfigError
@@ -120,14 +122,36 @@ def design_lqr(params: VehicleParams, *, q_diag=None, r_diag=None, q_int_diag=No
     if integral:
         a, b, q = _augment(a, b, q, q_int, dt_s)
     if discrete:
-        k, _s, poles = control.dlqr(a, b, q, r)
+        k, _s, poles = dlqr(a, b, q, r)
     else:
+        import control  # the continuous design only (lqr-c, the loop-margin analysis)
+
         k, _s, poles = control.lqr(a, b, q, r)
     base = hover_model(params)
     a12, b12 = zoh(base.A, base.B, dt_s) if discrete else (base.A, base.B)
     nx, nu = reference_input(a12, b12, discrete)
     return LqrDesign(K=np.asarray(k), Q=q, R=r, poles=np.asarray(poles), discrete=discrete,
                      dt_s=dt_s, integral=integral, model=model, Nx=nx, Nu=nu)
+
+
+def dlqr(a, b, q, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(K, S, E)``: the discrete LQR gain, the Riccati solution and the closed-loop poles.
+
+    What ``control.dlqr(a, b, q, r)`` returns without slycot (as installed here): scipy's
+    ``solve_discrete_are`` with a zero cross-weight ``s``, the gain solved from
+    ``(B' S B + R) K = B' S A + s'`` and the eigenvalues of ``A - B K``, in the same order of
+    operations.
+    """
+    from scipy.linalg import eigvals, solve, solve_discrete_are
+
+    a = np.array(a, ndmin=2, dtype=float)
+    b = np.array(b, ndmin=2, dtype=float)
+    q = np.array(q, ndmin=2, dtype=float)
+    r = np.array(r, ndmin=2, dtype=float)
+    cross = np.zeros((q.shape[0], r.shape[1]))
+    s = solve_discrete_are(a, b, q, r, e=None, s=cross)
+    k = solve(b.T @ s @ b + r, b.T @ s @ a + cross.T)
+    return k, s, eigvals(a - b @ k)
 
 
 def _augment(a, b, q, q_int, dt_s):

@@ -13,21 +13,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from firmware_sim.pixhawk import EstimateNoise, PixhawkVehicle
-from firmware_sim.pixhawk.vehicle import DEFAULT_EPOCH_UNIX_US
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler, Signal, WallPacer, s_to_us
 from firmware_sim.vehicle import ArduinoVehicle
 from protocol.errors import ConfigError
-from protocol.mavlink import SigningKey
 from protocol.preset import VehicleParams
 from protocol.wire_format import WireFormat
 
 from ..commands import SetpointCommand
 from ..control.predictor import ack_payload_delay_s
 from ..links.cut import LinkCut
-from ..links.mavlink_link import STATE_PERIOD_US, MavlinkLink
-from ..links.mavlink_open import mavlink_traffic_log
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
 from ..links.serial_open import open_traffic_log
@@ -168,6 +163,14 @@ def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
 def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, scheduler: Scheduler,
                   pacer: WallPacer | None) -> OpenedLink:
     """The Pixhawk-class vehicle over MAVLink, its datagrams carried in memory."""
+    # pymavlink and the Pixhawk's firmware load only for this link: the others start without
+    from firmware_sim.pixhawk import EstimateNoise, PixhawkVehicle
+    from firmware_sim.pixhawk.vehicle import DEFAULT_EPOCH_UNIX_US
+    from protocol.mavlink import SigningKey
+
+    from ..links.mavlink_link import STATE_PERIOD_US, MavlinkLink
+    from ..links.mavlink_open import mavlink_traffic_log
+
     signing = SigningKey.read(request.signing_key) if request.signing_key else None
     noise = EstimateNoise.none() if sim.estimator == "truth" else EstimateNoise()
     vehicle = PixhawkVehicle(scheduler, request.params, seed=sim.seed, signing=signing,
