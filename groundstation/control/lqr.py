@@ -4,9 +4,11 @@ Design offline, run ``u = u_ref - K (x - x_ref)`` in plain numpy in the loop (py
 own advice).  The discrete gain every flight needs is python-control's ``dlqr`` without
 python-control: the same scipy Riccati solver on the same arguments (:func:`dlqr`, held equal to
 ``control.dlqr`` bit for bit by the tests), because importing python-control (scipy.signal,
-matplotlib) took most of a flight's start-up; the continuous design still uses it.  The reference-input matrices Nx, Nu follow the Leuven case study §4.1; integral
-action on x, y, z augments the state with the integrated position error (forward Euler at the loop
-rate, as Leuven does).
+matplotlib) took most of a flight's start-up; the continuous design still uses it.
+
+The reference-input matrices Nx, Nu follow the Leuven case study §4.1; integral action on x, y,
+z augments the state with the integrated position error (forward Euler at the loop rate, as
+Leuven does).
 """
 
 from __future__ import annotations
