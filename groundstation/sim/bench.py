@@ -6,6 +6,7 @@ CLI prints them one per line and writes them all to JSON.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable, Iterator
 
@@ -201,36 +202,79 @@ def _serial_delivered_hz(fmt: WireFormat, sim_s: float = 3.0) -> float:
     return states[0] / sim_s
 
 
-def full_link_figures(sim_s: float = 10.0) -> Iterator[Row]:
-    """The whole stack in lockstep: drone MCU, air, ground MCU, serial, ground station."""
-    params = load_preset("kth")
-    ideal = max(run_scenario(params, SimOptions("hover", duration_s=sim_s))["sim_rtf"]
-                for _ in range(REPEATS))
-    nrf = max(run_scenario(params, SimOptions("hover", duration_s=sim_s, link="nrf24"))[
-        "sim_rtf"] for _ in range(REPEATS))
-    yield "full_link_closed_loop_rtf", nrf, "x"
-    yield "ideal_link_closed_loop_rtf", ideal, "x"
-    yield "full_link_cost_ratio", ideal / nrf, "ratio"
+#: The three stacks of the speed figures: (name, link, the drone's state source).
+STACKS = (("ideal_link", "ideal", "truth"), ("full_link", "nrf24", "truth"),
+          ("real_stack", "nrf24", "kf"))
+
+
+def speed_figures(sim_s: float = 10.0) -> Iterator[Row]:
+    """The lockstep hover on each stack, today's code beside the code before the speed work
+    (:mod:`.baseline`), each measured by :mod:`.bench_driver` in a child process of its own,
+    one after the other; then the start-up of ``quadgs sim hover --duration 0.1`` and where
+    each stack's cycle goes, stage by stage, on both trees.  ``*_same_figures`` is 1 when
+    both trees flew the very same flight (their result digests agree).  Without a git
+    checkout there is no baseline: today's figures only."""
+    from .baseline import ROOT, baseline_tree, run_driver, startup_s
+
+    trees = {"": ROOT}
+    base = baseline_tree()
+    if base is not None:
+        trees["_baseline"] = base
+    for name, link, estimator in STACKS:
+        got = {suffix: run_driver(tree, "hover", link=link, estimator=estimator,
+                                  seconds=sim_s, repeats=REPEATS)
+               for suffix, tree in trees.items()}
+        for suffix, figures in got.items():
+            yield f"{name}_rtf{suffix}", figures["rtf"], "x"
+        if base is not None:
+            yield f"{name}_speedup", got[""]["rtf"] / got["_baseline"]["rtf"], "ratio"
+            yield f"{name}_same_figures", float(got[""]["figures"] ==
+                                                got["_baseline"]["figures"]), "bool"
+    startup = {suffix: startup_s(tree) for suffix, tree in trees.items()}
+    for suffix, wall_s in startup.items():
+        yield f"startup_sim_hover{suffix}_s", wall_s, "s"
+    if base is not None:
+        yield "startup_speedup", startup["_baseline"] / startup[""], "ratio"
+    for name, link, estimator in STACKS:
+        for suffix, tree in trees.items():
+            prof = run_driver(tree, "stages", link=link, estimator=estimator, seconds=5)
+            for stage, us in sorted(prof["stage_us"].items(), key=lambda kv: -kv[1]):
+                yield f"{name}{suffix}_stage_{_slug(stage)}", us, "us/cycle"
+            yield f"{name}{suffix}_cycle", prof["wall_us_per_cycle"], "us/cycle"
+            yield f"{name}{suffix}_events", prof["events_per_cycle"], "events/cycle"
+            yield f"{name}{suffix}_python_calls", prof["calls_per_cycle"], "calls/cycle"
+            yield f"{name}{suffix}_constructions", prof["allocations_per_cycle"], \
+                "objects/cycle"
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"\W+", "_", text).strip("_")
+
+
+#: The executors of the race figures: worker processes (0: a Dask LocalCluster of two).
+RACE_WORKERS = ((1, "1w"), (2, "2w"), (0, "dask2w"))
 
 
 def mission_figures(trials: int = 100) -> Iterator[Row]:
-    """``quadgs mission race``'s throughput: 100 trials of the seven-gate race (AE353, LQG on
-    the mocap observer) with 1 and 2 worker processes, on the ideal and the nRF24 link."""
-    from ..missions import prepare_batch
-    from ..missions.montecarlo import open_executor, run_batch
+    """``quadgs mission race``'s throughput: ``trials`` trials of the seven-gate race (AE353,
+    LQG on the mocap observer) on the ideal and the nRF24 link, in one process, a forked pool
+    of two and a Dask ``LocalCluster`` of two worker processes; beside it the code before the
+    speed work on the pool of two (each in a child process, :mod:`.bench_driver`)."""
+    from .baseline import ROOT, baseline_tree, run_driver
 
+    base = baseline_tree()
     for link in ("ideal", "nrf24"):
-        batch = prepare_batch("race", course="ae353-seven-gates", trials=trials, seed=0,
-                              link=link)
-        run_batch(batch.specs[:1])  # warm up this process (the pool's workers fork from it)
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            with open_executor(workers) as executor:
-                results = run_batch(batch.specs, executor)
-            wall_s = time.perf_counter() - t0
-            yield f"mission_race_{link}_{workers}w_trials_per_s", trials / wall_s, "trials/s"
-            yield f"mission_race_{link}_{workers}w_wall_s", wall_s, "s"
-        yield f"mission_race_{link}_finished", sum(r["finished"] for r in results), "trials"
+        for workers, label in RACE_WORKERS:
+            got = run_driver(ROOT, "race", link=link, trials=trials, workers=workers)
+            yield f"mission_race_{link}_{label}_trials_per_s", got["trials_per_s"], "trials/s"
+            yield f"mission_race_{link}_{label}_wall_s", got["wall_s"], "s"
+            yield f"mission_race_{link}_{label}_finished", got["finished"], "trials"
+            if workers == 2 and base is not None:
+                before = run_driver(base, "race", link=link, trials=trials, workers=workers)
+                yield f"mission_race_{link}_{label}_trials_per_s_baseline", \
+                    before["trials_per_s"], "trials/s"
+                yield f"mission_race_{link}_{label}_speedup", \
+                    got["trials_per_s"] / before["trials_per_s"], "ratio"
 
 
 SECTIONS: dict[str, Callable[[], Iterator[Row]]] = {
@@ -238,7 +282,7 @@ SECTIONS: dict[str, Callable[[], Iterator[Row]]] = {
     "closed_loop": closed_loop_figures,
     "codecs": codec_figures,
     "link": link_figures,
-    "full_link": full_link_figures,
+    "speed": speed_figures,
     "missions": mission_figures,
 }
 

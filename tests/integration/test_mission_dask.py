@@ -1,5 +1,6 @@
-"""The Monte Carlo runner on a Dask cluster (a LocalCluster on 127.0.0.1): the same results as
-in this process, through ``--scheduler tcp://...`` as well."""
+"""The Monte Carlo runner on a Dask cluster (a LocalCluster of three worker processes on
+127.0.0.1): the same results as in this process and on the local pool, through ``--scheduler
+tcp://...`` as well."""
 
 import json
 import subprocess
@@ -8,7 +9,7 @@ import sys
 import pytest
 
 from groundstation.missions import prepare_batch
-from groundstation.missions.montecarlo import open_executor, run_batch
+from groundstation.missions.montecarlo import open_executor, process_pool, run_batch
 from groundstation.missions.results import without_timing
 
 distributed = pytest.importorskip("distributed")
@@ -18,7 +19,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    with distributed.LocalCluster(n_workers=3, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None,
                                   silence_logs=40) as c:
         yield c
@@ -30,6 +31,20 @@ def test_dask_results_equal_in_process_results(cluster):
     with open_executor(scheduler=cluster.scheduler_address) as executor:
         remote = run_batch(batch.specs, executor)
     assert without_timing(remote) == without_timing(local)
+
+
+def test_dask_results_equal_the_local_pool_on_the_full_link(cluster):
+    batch = prepare_batch("race", course="ae353-seven-gates", trials=4, seed=5, link="nrf24")
+    pool = process_pool(2)
+    try:
+        local = run_batch(batch.specs, pool)
+    finally:
+        pool.shutdown(wait=True)
+    with open_executor(scheduler=cluster.scheduler_address) as executor:
+        remote = run_batch(batch.specs, executor)
+    assert [r["index"] for r in remote] == [0, 1, 2, 3]
+    assert without_timing(remote) == without_timing(local)
+    assert len({r["seed"] for r in remote}) == 4            # four different trials
 
 
 def test_the_command_line_runs_on_the_cluster(cluster, tmp_path):
