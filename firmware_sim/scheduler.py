@@ -7,7 +7,11 @@ by ``(time, priority, insertion order)``, so a run is bit-identical for a seed.
 
 Continuous parts (the rigid body) are *worlds*: before any event at time ``t`` runs, every world
 is advanced to ``t`` in its own fixed steps.  That is lockstep with a 1 kHz plant, without paying
-a Python call per plant step.
+a Python call per plant step.  An event scheduled with ``world=False`` (the radio, the serial line,
+the ground MCU, the ground station: code that never looks at a world) skips that advance; code
+that touches a world from such an event calls :meth:`Scheduler.sync_worlds` first.  A world
+advanced later in one call integrates the very steps it would have integrated in several (its
+state changes only on its step grid), so this changes the cost of a run, never its result.
 
 The same kernel runs in lockstep (as fast as the CPU allows) or paced to the wall clock
 (:class:`WallPacer`); components never read a clock themselves, they are handed ``now_us``.
@@ -83,6 +87,8 @@ class Handle:
 
     name: str
     cancelled: bool = False
+    #: the worlds are advanced to the event's time before it runs (False: see the module docs)
+    world: bool = True
 
     def cancel(self) -> None:
         self.cancelled = True
@@ -146,6 +152,7 @@ class Scheduler:
         self._queue: list[tuple[int, int, int, object]] = []
         self._seq = 0
         self._worlds: list[World] = []
+        self._world_us = self.clock._now_us      # the time the worlds have been advanced to
         self._stopped = False
         self.stats = _Stats()
 
@@ -155,7 +162,17 @@ class Scheduler:
 
     def add_world(self, world: World) -> None:
         """Advance ``world`` to each event's time before the event runs."""
+        self.sync_worlds()
         self._worlds.append(world)
+
+    def sync_worlds(self) -> None:
+        """Advance every world to now (an event scheduled with ``world=False`` that reads or
+        drives one after all calls this first)."""
+        now = self.clock._now_us
+        if self._world_us < now:
+            for world in self._worlds:
+                world.advance_to(now)
+            self._world_us = now
 
     def every(
         self,
@@ -165,33 +182,35 @@ class Scheduler:
         phase_us: int = 0,
         priority: int = 0,
         name: str = "",
+        world: bool = True,
     ) -> Task:
         """Call ``fn(now_us)`` every ``period_us``, first at ``now + phase_us``."""
         period_us = int(period_us)
         if period_us <= 0:
             raise ValueError(f"task period must be positive, got {period_us} µs")
         task = Task(name=name or getattr(fn, "__name__", "task"), period_us=period_us, fn=fn,
-                    priority=priority)
+                    priority=priority, world=world)
         self._push(self.now_us() + int(phase_us), priority, task)
         return task
 
     def at(self, t_us: int, fn: Callable[[int], object], *, priority: int = 0,
-           name: str = "") -> Handle:
+           name: str = "", world: bool = True) -> Handle:
         """Call ``fn(now_us)`` once at absolute time ``t_us`` (not before now)."""
-        handle = Handle(name=name or getattr(fn, "__name__", "timer"))
+        handle = Handle(name=name or getattr(fn, "__name__", "timer"), world=world)
         self._push(max(int(t_us), self.now_us()), priority, (handle, fn))
         return handle
 
     def after(self, delay_us: int, fn: Callable[[int], object], *, priority: int = 0,
-              name: str = "") -> Handle:
+              name: str = "", world: bool = True) -> Handle:
         """Call ``fn(now_us)`` once, ``delay_us`` from now."""
-        return self.at(self.now_us() + int(delay_us), fn, priority=priority, name=name)
+        return self.at(self.now_us() + int(delay_us), fn, priority=priority, name=name,
+                       world=world)
 
     def spawn(self, gen: Generator, *, priority: int = 0, name: str = "",
-              delay_us: int = 0) -> Process:
+              delay_us: int = 0, world: bool = True) -> Process:
         """Start a process; it first runs ``delay_us`` from now."""
         proc = Process(name=name or getattr(gen, "__name__", "process"), gen=gen,
-                       priority=priority)
+                       priority=priority, world=world)
         self._push(self.now_us() + int(delay_us), priority, proc)
         return proc
 
@@ -220,10 +239,11 @@ class Scheduler:
         stats = self.stats
         if pacer is not None:
             pacer.start(clock._now_us)
+        heappop, dispatch = heapq.heappop, self._dispatch
         while queue and queue[0][0] <= t_end_us and not self._stopped:
-            t_us, _prio, _seq, item = heapq.heappop(queue)
-            if getattr(item, "cancelled", False) or (
-                    type(item) is tuple and item[0].cancelled):
+            t_us, _prio, _seq, item = heappop(queue)
+            handle = item[0] if type(item) is tuple else item
+            if handle.cancelled:
                 continue
             if pacer is not None:
                 late = pacer.wait_until(t_us)
@@ -236,17 +256,18 @@ class Scheduler:
                 else:
                     stats.late_histogram[0] += 1
             if t_us > clock._now_us:
+                clock._now_us = t_us
+            if handle.world and self._world_us < t_us:
                 for world in worlds:
                     world.advance_to(t_us)
-                clock._now_us = t_us
+                self._world_us = t_us
             stats.events += 1
-            self._dispatch(t_us, item)
+            dispatch(t_us, item)
         if not self._stopped and t_end_us > clock._now_us:
             if pacer is not None:
                 pacer.wait_until(t_end_us)
-            for world in worlds:
-                world.advance_to(t_end_us)
             clock._now_us = t_end_us
+        self.sync_worlds()              # whoever looks after the run sees the worlds at now
 
     def pending(self) -> int:
         return len(self._queue)

@@ -68,7 +68,7 @@ class _Direction:
         self.free_at_us = start + bt * len(data)
         self.bytes += len(data)
         self._line._sched.at(math.ceil(self.free_at_us - 1e-9), self._landed,
-                             priority=NOTIFY_PRIORITY, name="serial-arrival")
+                             priority=NOTIFY_PRIORITY, name="serial-arrival", world=False)
 
     def _corrupt(self, data: bytes) -> bytes:
         p = self._line.byte_error_rate

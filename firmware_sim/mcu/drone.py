@@ -130,7 +130,10 @@ class DroneMcu:
             self._output(self.motors_off_pwm_us)
         self._arm_watchdog()
         chip.open_writing_pipe(config.address)
-        self.process = scheduler.spawn(self._loop(), priority=LOOP_PRIORITY, name="drone-mcu")
+        # the loop touches the airframe only through the ESCs, and _output brings it up to
+        # now first: the kernel need not advance it at the loop's other events
+        self.process = scheduler.spawn(self._loop(), priority=LOOP_PRIORITY, name="drone-mcu",
+                                       world=False)
 
     # -- the loop -------------------------------------------------------------------------
     def _loop(self):
@@ -185,6 +188,7 @@ class DroneMcu:
 
     def _output(self, pwm_us: Sequence[int]) -> None:
         self.esc_pwm_us = tuple(pwm_us)
+        self._sched.sync_worlds()            # the pulses act from now: the plant must be here
         self.esc_output(self.esc_pwm_us)
 
     # -- the watchdog (a timer interrupt) ---------------------------------------------------

@@ -128,11 +128,13 @@ class GroundMcu:
         chip.open_reading_pipe(self.PIPE, self.config.address)
         chip.start_listening()
         uart.add_listener(self._wake.fire)
+        # nothing here looks at the airframe: the kernel need not advance it for these events
         scheduler.spawn(self._relay(chip.rx_signal), priority=LOOP_PRIORITY,
-                        name="ground-mcu.rx-irq")
+                        name="ground-mcu.rx-irq", world=False)
         scheduler.every(self.config.telemetry_period_us, self._telemetry_tick,
-                        priority=LOOP_PRIORITY, name="ground-mcu.1hz")
-        self.process = scheduler.spawn(self._loop(), priority=LOOP_PRIORITY, name="ground-mcu")
+                        priority=LOOP_PRIORITY, name="ground-mcu.1hz", world=False)
+        self.process = scheduler.spawn(self._loop(), priority=LOOP_PRIORITY, name="ground-mcu",
+                                       world=False)
 
     def _relay(self, signal):
         while True:                               # the nRF24 IRQ line: wake the loop

@@ -51,14 +51,20 @@ class LockstepClock:
         None polls only on arrivals (the ideal link: states every cycle, no timers).
     pacer : WallPacer, optional
         Pace the run to the wall clock.
+    touches_world : bool
+        Whether the session's polls may touch the plant directly (the vehicle's end of the
+        link does its own work in events of its own otherwise, and the kernel need not bring
+        the plant up to date for a poll; see :mod:`firmware_sim.scheduler`).
     """
 
     realtime = False
     clock_ns = None
 
     def __init__(self, scheduler: Scheduler, arrival: Signal, *,
-                 timer_period_us: int | None = TIMER_POLL_US, pacer: WallPacer | None = None):
+                 timer_period_us: int | None = TIMER_POLL_US, pacer: WallPacer | None = None,
+                 touches_world: bool = True):
         self.scheduler = scheduler
+        self.touches_world = touches_world
         self.arrival = arrival
         self.timer_period_us = timer_period_us
         self.pacer = pacer
@@ -75,9 +81,11 @@ class LockstepClock:
                 yield arrival
                 poll(scheduler.now_us())
 
-        scheduler.spawn(on_arrival(), priority=5, name="gs-arrival")
+        world = self.touches_world
+        scheduler.spawn(on_arrival(), priority=5, name="gs-arrival", world=world)
         if self.timer_period_us is not None:
-            scheduler.every(self.timer_period_us, poll, priority=6, name="gs-timers")
+            scheduler.every(self.timer_period_us, poll, priority=6, name="gs-timers",
+                            world=world)
 
     def every(self, period_us: int, fn: Callable[[int], object]) -> None:
         """Run ``fn(now_us)`` every ``period_us`` of simulated time (after the vehicle's own
@@ -137,7 +145,8 @@ def _open_ideal(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
     link = IdealLink(scheduler, fmt=fmt)
     vehicle = IdealVehicle(scheduler, plant, link, armed=sim.state12 is not None)
     return OpenedLink(link, f"embedded vehicle ({params.name}, ideal link)",
-                      LockstepClock(scheduler, link.arrival, timer_period_us=None, pacer=pacer),
+                      LockstepClock(scheduler, link.arrival, timer_period_us=None, pacer=pacer,
+                                    touches_world=False),
                       command_delay_cycles=0, vehicle=vehicle)
 
 
@@ -153,7 +162,8 @@ def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
                       failsafe_timeout_s=sim.failsafe_timeout_s,
                       expected_rate_hz=float(params.rates.mcu_hz), traffic=traffic)
     return OpenedLink(link, f"embedded vehicle ({params.name}, nRF24 {sim.data_rate})",
-                      LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer),
+                      LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer,
+                                    touches_world=False),
                       command_delay_cycles=1,
                       predictor_delay_s=ack_payload_delay_s(params, fmt, sim.data_rate),
                       cut=cut, vehicle=vehicle,

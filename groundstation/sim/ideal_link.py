@@ -54,6 +54,7 @@ class IdealVehicle:
     def __init__(self, scheduler: Scheduler, plant: Plant, link: IdealLink, *,
                  armed: bool = False):
         self.plant = plant
+        self._scheduler = scheduler
         self.link = link
         self.armed = armed
         self.seq = 0
@@ -75,6 +76,7 @@ class IdealVehicle:
         elif cmd.command in ("disarm", "kill"):
             self.armed = False
         self.esc_pwm_us = cmd.pwm_us if self.armed else self._off
+        self._scheduler.sync_worlds()       # called from the ground station's poll
         self.plant.apply_pwm(self.esc_pwm_us)
 
 
