@@ -226,8 +226,11 @@ def speed_figures(sim_s: float = 10.0) -> Iterator[Row]:
                for suffix, tree in trees.items()}
         for suffix, figures in got.items():
             yield f"{name}_rtf{suffix}", figures["rtf"], "x"
+            yield f"{name}_cpu_rtf{suffix}", figures["cpu_rtf"], "x"
         if base is not None:
             yield f"{name}_speedup", got[""]["rtf"] / got["_baseline"]["rtf"], "ratio"
+            yield f"{name}_cpu_speedup", got[""]["cpu_rtf"] / got["_baseline"]["cpu_rtf"], \
+                "ratio"
             yield f"{name}_same_figures", float(got[""]["figures"] ==
                                                 got["_baseline"]["figures"]), "bool"
     startup = {suffix: startup_s(tree) for suffix, tree in trees.items()}

@@ -11,7 +11,8 @@ Measurements
 ------------
 ``hover link=ideal|nrf24 estimator=truth|kf seconds=S repeats=N``
     The best real-time factor of N lockstep hovers of S simulated seconds (warm: one short
-    flight first), and the flight's figures digest (the two trees must agree).
+    flight first), the same on the process's CPU time (steadier on a shared machine), and the
+    flight's figures digest (the two trees must agree).
 ``race link=... trials=N workers=W``
     Trials per second of N race trials (AE353, seven gates) on W worker processes (W = 0: a
     Dask LocalCluster of two worker processes), and how many finished.
@@ -43,13 +44,17 @@ def hover(link: str = "ideal", estimator: str = "truth", seconds: str = "10",
 
     params = load_preset("kth")
     run_scenario(params, SimOptions("hover", duration_s=0.2, link=link, estimator=estimator))
-    best, digest = 0.0, None
+    best, best_cpu, digest = 0.0, 0.0, None
     for _ in range(int(repeats)):
+        cpu0 = time.process_time()
         result = run_scenario(params, SimOptions("hover", duration_s=float(seconds), link=link,
                                                  estimator=estimator))
+        cpu_s = time.process_time() - cpu0
         best = max(best, result.pop("sim_rtf"))
+        best_cpu = max(best_cpu, result["duration_s"] / cpu_s)
         digest = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()[:16]
-    return {"rtf": best, "figures": digest}
+    # the CPU-time factor: what the flight costs this process, whatever else runs on the machine
+    return {"rtf": best, "cpu_rtf": best_cpu, "figures": digest}
 
 
 def race(link: str = "ideal", trials: str = "100", workers: str = "1") -> dict:
