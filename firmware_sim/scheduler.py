@@ -278,35 +278,40 @@ class Scheduler:
         heapq.heappush(self._queue, (t_us, priority, self._seq, item))
 
     def _resume_soon(self, proc: Process) -> None:
-        self._push(self.now_us(), proc.priority, proc)
+        self._seq += 1
+        heapq.heappush(self._queue, (self.clock._now_us, proc.priority, self._seq, proc))
 
     def _dispatch(self, t_us: int, item: object) -> None:
+        # the per-event path: the pushes are inlined (a call each costs as much as the push)
         kind = type(item)
-        if kind is Task:
+        if kind is Process:
+            try:
+                wait = next(item.gen)
+            except StopIteration as stop:
+                item.finished = True
+                item.result = stop.value
+                return
+            if type(wait) is int and wait >= 0:
+                self._seq += 1
+                heapq.heappush(self._queue,
+                               (self.clock._now_us + wait, item.priority, self._seq, item))
+            elif isinstance(wait, Signal):
+                wait._waiters.append(item)
+            else:
+                delay = int(wait)
+                if delay < 0:
+                    raise ValueError(f"process {item.name!r} yielded a negative delay "
+                                     f"{delay} µs")
+                self._push(self.clock._now_us + delay, item.priority, item)
+        elif kind is Task:
             item.runs += 1
             item.fn(t_us)
             if not item.cancelled:
-                self._push(t_us + item.period_us, item.priority, item)
-        elif kind is Process:
-            self._step_process(item)
+                self._seq += 1
+                heapq.heappush(self._queue,
+                               (t_us + item.period_us, item.priority, self._seq, item))
         else:
-            _handle, fn = item
-            fn(t_us)
-
-    def _step_process(self, proc: Process) -> None:
-        try:
-            wait = next(proc.gen)
-        except StopIteration as stop:
-            proc.finished = True
-            proc.result = stop.value
-            return
-        if isinstance(wait, Signal):
-            wait._waiters.append(proc)
-        else:
-            delay = int(wait)
-            if delay < 0:
-                raise ValueError(f"process {proc.name!r} yielded a negative delay {delay} µs")
-            self._push(self.now_us() + delay, proc.priority, proc)
+            item[1](t_us)
 
 
 class WallPacer:

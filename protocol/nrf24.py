@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import binascii
 from dataclasses import dataclass
+from functools import lru_cache
 
 from protocol.errors import ChecksumError, ConfigError, EncodeError, FieldRangeError, TruncatedError
 
@@ -57,6 +58,13 @@ def _crc_bits(crc: int, value: int, n_bits: int, size: int) -> int:
     return crc
 
 
+@lru_cache(maxsize=256)
+def _crc16_head(address_on_air: bytes, pcf: int) -> int:
+    """The CRC-16 register after the address and the PCF: a link has a handful of these (one
+    address, 33 lengths, 4 PIDs), and every packet starts with one."""
+    return _crc_bits(binascii.crc_hqx(address_on_air, 0xFFFF), pcf, PCF_BITS, 2)
+
+
 def esb_crc(address_on_air: bytes, pcf: int, payload: bytes, size: int = 2) -> int:
     """CRC of an Enhanced ShockBurst packet, as the chip computes it.
 
@@ -86,9 +94,7 @@ def esb_crc(address_on_air: bytes, pcf: int, payload: bytes, size: int = 2) -> i
     if not 0 <= pcf < 1 << PCF_BITS:
         raise EncodeError(f"PCF must be a 9-bit value, not {pcf!r}")
     if size == 2:
-        crc = binascii.crc_hqx(address_on_air, 0xFFFF)
-        crc = _crc_bits(crc, pcf, PCF_BITS, 2)
-        return binascii.crc_hqx(payload, crc)
+        return binascii.crc_hqx(payload, _crc16_head(bytes(address_on_air), pcf))
     crc = _crc8_bytes(address_on_air, 0xFF)
     crc = _crc_bits(crc, pcf, PCF_BITS, 1)
     return _crc8_bytes(payload, crc)
