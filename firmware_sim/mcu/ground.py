@@ -128,18 +128,12 @@ class GroundMcu:
         chip.open_reading_pipe(self.PIPE, self.config.address)
         chip.start_listening()
         uart.add_listener(self._wake.fire)
+        chip.add_rx_listener(self._wake.fire)      # the nRF24 IRQ line wakes the loop
         # nothing here looks at the airframe: the kernel need not advance it for these events
-        scheduler.spawn(self._relay(chip.rx_signal), priority=LOOP_PRIORITY,
-                        name="ground-mcu.rx-irq", world=False)
         scheduler.every(self.config.telemetry_period_us, self._telemetry_tick,
                         priority=LOOP_PRIORITY, name="ground-mcu.1hz", world=False)
         self.process = scheduler.spawn(self._loop(), priority=LOOP_PRIORITY, name="ground-mcu",
                                        world=False)
-
-    def _relay(self, signal):
-        while True:                               # the nRF24 IRQ line: wake the loop
-            yield signal
-            self._wake.fire()
 
     def _telemetry_tick(self, now_us: int) -> None:
         self._telemetry_due = True

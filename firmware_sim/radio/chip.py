@@ -83,7 +83,8 @@ class Nrf24Chip:
     ----------
     rx_signal : Signal
         Fires whenever a payload lands in the RX FIFO; a receiving MCU process can
-        ``yield chip.rx_signal`` instead of polling.
+        ``yield chip.rx_signal`` instead of polling (or, with :meth:`add_rx_listener`, be
+        called when it does: the IRQ line wired to an interrupt).
     stats : RadioStats
         Counters.
     """
@@ -95,6 +96,7 @@ class Nrf24Chip:
         self.name = name
         self.stats = RadioStats()
         self.rx_signal = scheduler.signal(f"{name}.rx")
+        self._rx_listeners: list = []
         self._sched = scheduler
         self._air = air
         self._tx = TxFifo()
@@ -117,6 +119,16 @@ class Nrf24Chip:
         self._last_rx: dict[int, tuple[int, int]] = {}
         self._tx.flush()
         self._rx.flush()
+
+    def add_rx_listener(self, callback) -> None:
+        """Call ``callback()`` whenever a payload lands in the RX FIFO (after
+        :attr:`rx_signal` fires)."""
+        self._rx_listeners.append(callback)
+
+    def _rx_ready(self) -> None:
+        self.rx_signal.fire()
+        for callback in self._rx_listeners:
+            callback()
 
     def power_cycle(self) -> None:
         """Lose power and come back: registers, FIFOs, PID counter and duplicate memory reset."""
@@ -245,7 +257,7 @@ class Nrf24Chip:
             entry = self._tx.next_ack_payload(pipe) if self.config.ack_payloads else None
             if entry is not None:
                 self.stats.ack_payloads_sent += 1
-            self.rx_signal.fire()
+            self._rx_ready()
         ack_payload = entry.payload if entry is not None else b""
         # turnaround, the ACK, and the turnaround back to RX: deaf meanwhile
         self._busy_until_us = t_end_us + 2 * T_STBY2A_US + self.timing.airtime[len(ack_payload)]
@@ -293,7 +305,7 @@ class Nrf24Chip:
                 yield max(0, round(ack[1] + t.irq + t.spi[2]) - sched.now_us())
                 if ack[0]:
                     self._rx.push(0, ack[0])
-                    self.rx_signal.fire()
+                    self._rx_ready()
                 self._tx.pop_head()
                 stats.acked += 1
                 return True
