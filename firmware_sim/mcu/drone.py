@@ -33,7 +33,7 @@ from firmware_sim.radio import Nrf24Chip
 from firmware_sim.scheduler import Handle, Scheduler
 from protocol.errors import ConfigError
 from protocol.pwm import PwmCommand
-from protocol.state_packets import StateSample, encode_state
+from protocol.state_packets import StateSample, encode_state, sample_from_values
 from protocol.wire_format import WireFormat
 
 DRONE_TO_GROUND = b"QGND1"
@@ -159,12 +159,11 @@ class DroneMcu:
     def _sample(self, now_us: int) -> StateSample:
         r = self.source.read(now_us)
         fs = self.failsafe
-        return StateSample(
-            seq=self.seq, t_ms=(now_us // 1000) & 0xFFFF, roll_rad=r.roll_rad,
-            pitch_rad=r.pitch_rad, yaw_rad=r.yaw_rad, p_rad_s=r.p_rad_s, q_rad_s=r.q_rad_s,
-            r_rad_s=r.r_rad_s, u_m_s=r.u_m_s, v_m_s=r.v_m_s, w_m_s=r.w_m_s, x_m=r.x_m,
-            y_m=r.y_m, z_m=r.z_m, vbat_v=self.config.vbat_v, armed=fs.armed,
-            failsafe=fs.failsafe, gnss_fix=r.gnss_fix, estimator_ok=r.estimator_ok)
+        # every cycle: the fields in StateSample's order, without the keyword __init__
+        return sample_from_values((
+            self.seq, (now_us // 1000) & 0xFFFF, r.roll_rad, r.pitch_rad, r.yaw_rad, r.p_rad_s,
+            r.q_rad_s, r.r_rad_s, r.u_m_s, r.v_m_s, r.w_m_s, r.x_m, r.y_m, r.z_m,
+            self.config.vbat_v, fs.armed, fs.failsafe, r.gnss_fix, r.estimator_ok))
 
     def _drain_acks(self, now_us: int) -> None:
         chip = self.chip

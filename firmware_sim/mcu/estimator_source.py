@@ -49,7 +49,7 @@ from firmware_sim.sensors import (
 )
 from protocol.frames import rot_body_to_ned
 
-from .state_source import SAMPLE_PRIORITY, StateReport
+from .state_source import SAMPLE_PRIORITY, StateReport, report_from_values
 
 #: An air start: the sensors are switched on this long before t = 0 ...
 WARMUP_S = 10.0
@@ -145,8 +145,7 @@ class EstimatorStateSource:
         if self._cached is None or self._cached[0] != self._version:
             self._cached = (self._version, nav.state12().tolist())
         ok = nav.healthy(now_us) if nav.armed else nav.ready_to_arm
-        return StateReport(self._imu_t_us, *self._cached[1], gnss_fix=nav.gnss_fix,
-                           estimator_ok=ok)
+        return report_from_values((self._imu_t_us, *self._cached[1], nav.gnss_fix, ok))
 
     def ready_to_arm(self, now_us: int) -> bool:
         return self.nav.ready_to_arm

@@ -10,7 +10,7 @@ the navigator's filters, what the real drone reports).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 from firmware_sim.plant import Plant
@@ -60,6 +60,18 @@ class StateReport:
     estimator_ok: bool = True
 
 
+_REPORT_FIELDS = tuple(f.name for f in fields(StateReport))
+
+
+def report_from_values(values) -> StateReport:
+    """A :class:`StateReport` from all its field values in field order (``t_us`` first, the
+    two flags last), for the once-a-cycle paths: filling the frozen instance's ``__dict__`` at
+    once is a fraction of the generated ``__init__``.  The values are taken as given."""
+    report = object.__new__(StateReport)
+    report.__dict__.update(zip(_REPORT_FIELDS, values, strict=True))
+    return report
+
+
 class StateSource(Protocol):
     """What the drone MCU reads once per cycle, and tells about arming."""
 
@@ -106,7 +118,7 @@ class TruthStateSource:
         # Python floats: cheaper to scale and pack each cycle than numpy scalars
         x = self._plant.x[:12].tolist()
         self.samples += 1
-        return StateReport(now_us, *x)
+        return report_from_values((now_us, *x, True, True))
 
     def _on_sample(self, now_us: int) -> None:
         self._latest = self._sample_now(now_us)
