@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
                           events=lambda run: run.flight.clock.scheduler.stats.events)
     period_us = params.rates.control_period_us
     print(f"hover {args.duration:g} s, link {args.link}, estimator {args.estimator}: "
-          f"{period_us / prof.wall_us_per_cycle:.0f}x real time")
+          f"{period_us / prof.wall_us_per_cycle:.0f}x real time (CPU)")
     print(prof.table())
     if args.top:
         profiler = cProfile.Profile()

@@ -4,7 +4,7 @@ A flight is run once under :mod:`cProfile`; every function's own time (``tottime
 to the stage its source file belongs to (:data:`STAGES`, by path).  Time spent in a built-in or
 an extension (a numpy ufunc, ``heapq``, a numba kernel) has no file of ours, so it is charged to
 the stage of the function that called it, call site by call site (the profile records the time
-of each caller separately).  The shares are then scaled to the flight's unprofiled wall time per
+of each caller separately).  The shares are then scaled to the flight's unprofiled CPU time per
 cycle, so the table adds up to what a cycle really costs; the profiler's own overhead, which
 falls on Python calls more than on compiled work, makes the split approximate.
 
@@ -81,7 +81,8 @@ class StageProfile:
     ----------
     cycles : int
     wall_us_per_cycle : float
-        The unprofiled flight's wall time per cycle.
+        The unprofiled flight's CPU time per cycle (its process's; single-threaded, so its
+        wall time on an idle core).
     stage_us : dict of str to float
         Each stage's share of ``wall_us_per_cycle``, µs.
     events_per_cycle, calls_per_cycle, calls_per_event, allocations_per_cycle : float
@@ -133,9 +134,11 @@ def _charge(stats: pstats.Stats) -> tuple[dict[str, float], int, int]:
 
 
 def profile_flight(make_run: Callable[[], object], run: Callable[[object], None], *,
-                   cycles: Callable[[object], int], events: Callable[[object], int]
-                   ) -> StageProfile:
-    """Profile one flight and time an identical one without the profiler.
+                   cycles: Callable[[object], int], events: Callable[[object], int],
+                   plain_runs: int = 3) -> StageProfile:
+    """Profile one flight and time identical ones without the profiler (the least CPU time of
+    ``plain_runs``: on a shared machine the process's CPU time is steadier than the wall
+    clock, and the least is the one others disturbed least).
 
     Parameters
     ----------
@@ -146,10 +149,12 @@ def profile_flight(make_run: Callable[[], object], run: Callable[[object], None]
     cycles, events : callable
         Control cycles flown and kernel events dispatched by a flown flight.
     """
-    plain = make_run()
-    t0 = time.perf_counter()
-    run(plain)
-    wall_s = time.perf_counter() - t0
+    wall_s = float("inf")
+    for _ in range(plain_runs):
+        plain = make_run()
+        t0 = time.process_time()
+        run(plain)
+        wall_s = min(wall_s, time.process_time() - t0)
     profiled = make_run()
     profiler = cProfile.Profile()
     profiler.enable()
