@@ -136,7 +136,13 @@ class ArduinoVehicle:
                               self.plant.apply_pwm, drone_cfg,
                               self.plant.actuation.motors_off_pwm().tolist(),
                               battery_sense=None if params.power is None else
-                              lambda: self.plant.battery_v)
+                              self._battery_now_v)
+
+    def _battery_now_v(self) -> float:
+        """The pack's voltage now, V: the drone's loop reads it at events that do not advance
+        the plant by themselves, so it brings the plant up to now first."""
+        self.scheduler.sync_worlds()
+        return self.plant.battery_v
 
     @property
     def esc_pwm_us(self) -> tuple[int, ...] | None:
