@@ -6,6 +6,7 @@ Real time by nature, so every wait has a generous timeout; each test takes a sec
 from __future__ import annotations
 
 import os
+import re
 import select
 import signal
 import socket
@@ -19,6 +20,7 @@ import serial
 
 from protocol.pwm import PwmCommand, encode_pwm
 from protocol.serial_frame import (
+    DROP_CAUSES,
     FRAME_HEARTBEAT,
     FRAME_PWM,
     FRAME_STATE,
@@ -75,14 +77,28 @@ def finish(proc: subprocess.Popen) -> tuple[int, str]:
     return proc.returncode, err
 
 
+def drops(framer: SerialFramer) -> int:
+    return sum(framer.stats[cause] for cause in DROP_CAUSES)
+
+
 def exchange(port, until, deadline_s: float = 8.0):
-    """Read frames, answer each 'S' with an arming 'P'; stop when ``until(seen)`` holds."""
+    """Read frames, answer each 'S' with an arming 'P'; stop when ``until(seen)`` holds.
+
+    ``seen["drops_before_first"]`` holds the frames dropped before the first good one: a port
+    opened while the MCU streams may catch the end of a frame (opening flushes the input
+    queue, as pyserial does, and the kernel may be moving a frame into it at that moment)."""
     framer = SerialFramer()
-    seen: dict[int, list] = {FRAME_STATE: [], FRAME_HEARTBEAT: [], FRAME_TELEMETRY: []}
+    seen: dict = {FRAME_STATE: [], FRAME_HEARTBEAT: [], FRAME_TELEMETRY: []}
     t_end = time.monotonic() + deadline_s
     while time.monotonic() < t_end and not until(seen):
-        framer.feed(port.read(max(1, port.in_waiting)))
-        while (frame := framer.next_frame()) is not None:
+        data = port.read(max(1, port.in_waiting))
+        # a frame at a time, so the drop counts tell before from after the first good one
+        for piece in re.findall(rb"[^\x00]*\x00|[^\x00]+$", data):
+            framer.feed(piece)
+            frame = framer.next_frame()
+            if frame is None:
+                continue
+            seen.setdefault("drops_before_first", drops(framer))
             if frame.type in seen:
                 seen[frame.type].append(decode_message(frame))
             if frame.type == FRAME_STATE:
@@ -108,7 +124,9 @@ def test_pty_carries_state_heartbeat_telemetry_and_arming_then_sigterm_ends_it()
     assert any(st.armed for st in states)
     assert Heartbeat("ground_mcu", 1, "binary") in seen[FRAME_HEARTBEAT]
     assert isinstance(seen[FRAME_TELEMETRY][-1], LinkTelemetry)
-    assert framer.stats["crc"] == framer.stats["cobs"] == 0
+    # at most the frame the port opened into; none once the stream was caught
+    assert seen["drops_before_first"] <= 1
+    assert drops(framer) == seen["drops_before_first"]
     assert rc == 0
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("quadsim: stopped (signal SIGTERM)")
