@@ -40,6 +40,7 @@ from protocol.cli import (
     run_cli,
 )
 from protocol.errors import ConfigError
+from protocol.pwm_key import read_pwm_key
 from protocol.wire_format import WireFormat
 
 VEHICLES = ("arduino", "pixhawk")
@@ -81,7 +82,8 @@ def build_parser() -> OneLineParser:
     p.add_argument("--serial-error-rate", type=probability, default=0.0, metavar="P",
                    help="probability that a serial byte is garbled")
     p.add_argument("--pwm-key", type=Path, metavar="FILE",
-                   help="32-byte PWM authentication key: 64 hex characters")
+                   help="accept only motor commands signed with this 32-byte key: a file of "
+                        "64 hex characters readable by its owner only")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--realtime", action="store_true", help="paced to the wall clock "
                       "(the default)")
@@ -89,21 +91,6 @@ def build_parser() -> OneLineParser:
                       "statistics as JSON on stdout")
     p.add_argument("--duration", type=positive_float, metavar="S")
     return p
-
-
-def read_key_file(path: Path) -> bytes:
-    """A 32-byte key from a file of 64 hex characters."""
-    try:
-        text = path.read_text(encoding="ascii").strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read the key: {exc}", source=str(path)) from None
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        key = b""
-    if len(key) != 32:
-        raise ConfigError("a PWM key file holds 64 hex characters (32 bytes)", source=str(path))
-    return key
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -155,7 +142,7 @@ def _build(args: argparse.Namespace):
 
     parse_loss(args.loss)                  # fail on a bad model before anything starts
     params = load_preset(args.preset)
-    key = read_key_file(args.pwm_key) if args.pwm_key is not None else None
+    key = read_pwm_key(args.pwm_key) if args.pwm_key is not None else None
     scheduler = Scheduler()
     vehicle = ArduinoVehicle(scheduler, params, fmt=args.fmt, data_rate=args.data_rate,
                              loss=args.loss, seed=args.seed,

@@ -69,6 +69,8 @@ class FlightSpec:
         Put the debug cut switch under the link.
     signing_key : Path or None
         MAVLink signing key file.
+    pwm_key : Path or None
+        PWM authentication key file (the nRF24 link's signed commands).
     teleop : TeleopConfig or None
     """
 
@@ -86,6 +88,7 @@ class FlightSpec:
     latency_comp: bool = True
     debug_cut: bool = False
     signing_key: Path | None = None
+    pwm_key: Path | None = None
     teleop: TeleopConfig | None = field(default=None, compare=False)
 
     def build(self) -> Flight:
@@ -184,7 +187,7 @@ def build_flight(spec: FlightSpec, *, pilot: Pilot | None = None,
     opened = open_link(spec.url, LinkRequest(
         params=params, fmt=spec.fmt, baud=spec.baud, sim=spec.sim,
         log_path=spec.log_path, realtime=spec.realtime, debug_cut=spec.debug_cut,
-        signing_key=spec.signing_key))
+        signing_key=spec.signing_key, pwm_key=spec.pwm_key))
     try:
         if pilot is None:
             aim = GimbalAim(opened.gimbal) if opened.gimbal is not None else None

@@ -292,18 +292,35 @@ class PwmSigner:
         The 32-byte shared key.
     last_counter : int
         The counter last used with this key; the next payload carries ``last_counter + 1``.
+    reserve : callable, optional
+        ``reserve(counter) -> int``: record, before ``counter`` is used, that counters up to the
+        returned one may be in use (:class:`protocol.pwm_key.CounterStore` keeps it in a file,
+        so that a restarted ground station goes on above them).  Called again only once the
+        counter passes what it returned.
     """
 
-    def __init__(self, key: bytes, last_counter: int = 0):
+    def __init__(self, key: bytes, last_counter: int = 0, *,
+                 reserve: Callable[[int], int] | None = None):
         self._key = _check_key(key)
         self.last_counter = last_counter
+        self._reserve = reserve
+        self.reserved = COUNTER_MAX if reserve is None else last_counter
+
+    def reserve_ahead(self) -> None:
+        """Reserve the next counter now (at start-up: a counter file that cannot be written
+        fails before the first command, not in the middle of a flight)."""
+        if self._reserve is not None and self.last_counter < COUNTER_MAX:
+            self.reserved = self._reserve(self.last_counter + 1)
 
     def sign(self, cmd: PwmCommand) -> bytes:
         """Encode ``cmd`` in the ``"auth"`` format with the next counter."""
-        if self.last_counter >= COUNTER_MAX:
+        counter = self.last_counter + 1
+        if counter > COUNTER_MAX:
             raise EncodeError("the PWM counter is exhausted for this key: use a new key")
-        payload = encode_pwm(cmd, PwmFormat.AUTH, key=self._key, counter=self.last_counter + 1)
-        self.last_counter += 1
+        if counter > self.reserved:
+            self.reserved = self._reserve(counter)
+        payload = encode_pwm(cmd, PwmFormat.AUTH, key=self._key, counter=counter)
+        self.last_counter = counter
         return payload
 
 

@@ -83,6 +83,10 @@ def register(subparsers) -> None:
     p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
                    help="MAVLink: sign what is sent and accept only signed packets (a file "
                         "of 64 hex characters, or a passphrase)")
+    p.add_argument("--pwm-key", type=Path, default=None, metavar="FILE",
+                   help="nRF24 link: sign every motor command with this key (64 hex "
+                        "characters, mode 0600; give the drone the same file); the counter "
+                        "is kept in FILE.counter")
     p.add_argument("--peer-timeout", type=positive_float, default=DEFAULT_PEER_TIMEOUT_S,
                    metavar="S", help="give up if the vehicle says nothing for this long "
                                      f"(default {DEFAULT_PEER_TIMEOUT_S:g})")
@@ -167,7 +171,7 @@ def flight_spec(args: argparse.Namespace, *, url: str, log_path: Path | None,
                        estimator=args.estimator),
         realtime=args.realtime, script=args.key_script, duration_s=args.duration,
         peer_timeout_s=args.peer_timeout, log_path=log_path, debug_cut=debug_cut,
-        signing_key=args.signing_key)
+        signing_key=args.signing_key, pwm_key=args.pwm_key)
 
 
 def fly_headless(args: argparse.Namespace) -> int:

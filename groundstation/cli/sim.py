@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from protocol.wire_format import WireFormat
 
@@ -49,6 +50,9 @@ def register(subparsers) -> None:
     p.add_argument("--step-m", type=positive_float, default=2.0, metavar="M")
     p.add_argument("--speed", type=positive_float, default=2.0, metavar="M_S",
                    help="ellipse cruise speed")
+    p.add_argument("--pwm-key", type=Path, default=None, metavar="FILE",
+                   help="--link nrf24: authenticated motor commands, the drone given the same "
+                        "key (64 hex characters, mode 0600; counter in FILE.counter)")
     p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
     p.set_defaults(func=run)
 
@@ -67,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
                          cut_link_at_s=args.cut_link_at,
                          failsafe_timeout_s=args.failsafe_timeout,
                          serial_garble=args.serial_garble, latency_comp=args.latency_comp,
-                         estimator=args.estimator, **extra)
+                         estimator=args.estimator, pwm_key=args.pwm_key, **extra)
     if args.link == "ideal" and (args.loss != "none" or args.cut_link_at is not None
                                  or args.serial_garble):
         from protocol.errors import ConfigError

@@ -19,6 +19,7 @@ from ..teleop.gimbal import GimbalLimits
 from .datagram import UdpTransport
 from .mavlink_link import STATE_PERIOD_US, MavlinkLink
 from .registry import LinkRequest, OpenedLink
+from .serial_open import refuse_pwm_key
 
 
 def open_mavlink(url: str, request: LinkRequest) -> OpenedLink:
@@ -42,6 +43,7 @@ def open_mavlink(url: str, request: LinkRequest) -> OpenedLink:
 def mavlink_link_on(transport: UdpTransport, request: LinkRequest, *,
                     label: str) -> OpenedLink:
     """A MAVLink link on an open UDP transport, on the wall clock (also the quadsim child's)."""
+    refuse_pwm_key(request, "a MAVLink vehicle signs with --signing-key")
     signing = SigningKey.read(request.signing_key) if request.signing_key else None
     clock = WallClock()
     traffic = mavlink_traffic_log(request)

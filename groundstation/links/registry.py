@@ -92,6 +92,9 @@ class LinkRequest:
         Put a switch under the link that can cut it (the TUI's F9).
     signing_key : Path or None
         A MAVLink signing key (file of 64 hex characters, or a passphrase file).
+    pwm_key : Path or None
+        Authenticate the motor commands (PROTOCOL.md §3, :mod:`protocol.pwm_key`): a serial
+        link signs them; a simulated drone is given the same key.  Other links refuse it.
     """
 
     params: VehicleParams
@@ -102,6 +105,7 @@ class LinkRequest:
     realtime: bool = False
     debug_cut: bool = False
     signing_key: Path | None = None
+    pwm_key: Path | None = None
 
     def sibling_log(self, suffix: str) -> Path | None:
         """``FLIGHT.<suffix>`` beside the telemetry log (None without one)."""

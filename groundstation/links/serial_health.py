@@ -90,6 +90,8 @@ class SerialLinkHealth(LinkHealth):
     heartbeats_sent: int = 0
     heartbeats_received: int = 0
     errors_received: int = 0
+    #: the commands are authenticated (signed 'p' payloads, PROTOCOL.md §3)
+    pwm_auth: bool = False
     mcu: LinkTelemetry | None = field(default=None, repr=False)
 
     def stats(self) -> dict:
@@ -228,7 +230,7 @@ class SerialHealthEstimator:
 
     def snapshot(self, now_us: int, framer_stats: Mapping[str, int],
                  link_drops: Mapping[str, int] | None = None, *,
-                 heartbeats_sent: int = 0) -> SerialLinkHealth:
+                 heartbeats_sent: int = 0, pwm_auth: bool = False) -> SerialLinkHealth:
         """The figures at ``now_us``; ``framer_stats`` is :attr:`SerialFramer.stats`."""
         self._trim(now_us)
         self.check_silence(now_us)
@@ -275,7 +277,7 @@ class SerialHealthEstimator:
             peer_format=None if self.heartbeat is None else self.heartbeat.format,
             heartbeats_sent=heartbeats_sent, heartbeats_received=self.heartbeats_received,
             errors_received=self.errors_received, last_error=last_error, mcu=self.telemetry,
-            format=self.fmt.value)
+            format=self.fmt.value, pwm_auth=pwm_auth)
 
     # ------------------------------------------------------------------ internals
 

@@ -14,12 +14,16 @@ The wire format: the ground MCU's heartbeat names the format it and the drone ar
 for, and a state payload's length tells it too.  A link opened without a format learns it from
 the first of these and adapts (a notice says so); a link pinned to a format refuses a peer that
 speaks another with :class:`PeerFormatError`, one line, at the first heartbeat.
+
+Authenticated commands (PROTOCOL.md §3): with a :class:`~protocol.pwm.PwmSigner` every 'P'
+frame carries the signed ``'p'`` payload, which only the binary format has; a peer that speaks
+ascii is refused.
 """
 
 from __future__ import annotations
 
 from protocol.errors import ConfigError, DecodeError, QuadstackError
-from protocol.pwm import PwmCommand, encode_pwm
+from protocol.pwm import PwmCommand, PwmSigner, encode_pwm
 from protocol.serial_frame import (
     DROP_CAUSES,
     FRAME_ERROR,
@@ -73,6 +77,8 @@ class SerialLink:
     traffic : TrafficLog, optional
         Told of every frame read or written and every frame dropped (the flight's
         ``*.serial.log``).
+    signer : PwmSigner, optional
+        Sign every command (the drone was given the same key); needs the binary format.
 
     Attributes
     ----------
@@ -87,13 +93,17 @@ class SerialLink:
                  lost_after_s: float = LOST_AFTER_US / 1e6,
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_US / 1e6,
                  failsafe_timeout_s: float = 0.5, expected_rate_hz: float | None = None,
-                 traffic: TrafficLog | None = None):
+                 traffic: TrafficLog | None = None, signer: PwmSigner | None = None):
         self.transport = transport
+        self.signer = signer
         self.traffic = traffic
         self._drops_logged = dict.fromkeys(DROP_CAUSES, 0)
         self.pinned = fmt is not None
         self.fmt = WireFormat.parse(fmt or WireFormat.BINARY, error=ConfigError,
                                     what="format", key="--format")
+        if signer is not None and self.fmt.signed_pwm_format is None:
+            raise ConfigError(f"authenticated commands need the binary format, not "
+                              f"{self.fmt.value}", key="--pwm-key")
         self.listener: LinkListener = NullListener()
         self._framer = SerialFramer()
         self._health = SerialHealthEstimator(self.fmt, failsafe_timeout_s=failsafe_timeout_s,
@@ -144,7 +154,10 @@ class SerialLink:
         if not self.fmt.carries_command and command.command != "none":
             # the format has no command byte: the drone arms on the pulses alone
             command = PwmCommand(command.seq, command.pwm_us)
-        payload = encode_pwm(command, self.fmt.pwm_format)
+        if self.signer is not None:
+            payload = self.signer.sign(command)
+        else:
+            payload = encode_pwm(command, self.fmt.pwm_format)
         wire = self._framer.encode(FRAME_PWM, payload)
         taken = self.transport.write(wire)
         if taken != len(wire):
@@ -158,7 +171,8 @@ class SerialLink:
     def health(self, now_us: int) -> SerialLinkHealth:
         """A snapshot of the link's health at ``now_us``."""
         return self._health.snapshot(now_us, self._framer.stats, self.drops,
-                                     heartbeats_sent=self.heartbeats_sent)
+                                     heartbeats_sent=self.heartbeats_sent,
+                                     pwm_auth=self.signer is not None)
 
     def close(self) -> None:
         if self._closed:
@@ -254,6 +268,9 @@ class SerialLink:
         self._seen(now_us, f"the ground MCU answers ({self.fmt.value})")
 
     def _adopt(self, fmt: WireFormat, now_us: int, how: str) -> None:
+        if self.signer is not None and fmt.signed_pwm_format is None:
+            raise PeerFormatError(f"the ground MCU speaks {fmt.value} ({how}), which has no "
+                                  "authenticated commands (--pwm-key needs binary)")
         self.fmt = self._health.fmt = fmt
         self._heartbeat_wire = self._heartbeat_frame()
         self.listener.on_link_event(Notice(

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from protocol.errors import ConfigError
+from protocol.pwm import PwmSigner
+from protocol.pwm_key import open_signer
 
 from ..realtime import WallClock
 from ..telemetry.traffic_log import TrafficLog
@@ -34,8 +36,22 @@ def open_traffic_log(request: LinkRequest) -> TrafficLog | None:
     return None if path is None else TrafficLog(path)
 
 
+def pwm_signer(request: LinkRequest) -> PwmSigner | None:
+    """The signer of ``--pwm-key`` (None without one), its counter going on above every
+    counter this key has signed before; refused in one line before anything is opened."""
+    return None if request.pwm_key is None else open_signer(request.pwm_key)
+
+
+def refuse_pwm_key(request: LinkRequest, what: str) -> None:
+    """A link whose commands are not nRF24 PWM payloads cannot take ``--pwm-key``."""
+    if request.pwm_key is not None:
+        raise ConfigError(f"--pwm-key authenticates the nRF24 link's motor commands; {what}",
+                          key="--pwm-key")
+
+
 def serial_link_on(port: str, request: LinkRequest, *, label: str) -> OpenedLink:
     """A serial link to ``port`` on the wall clock (also the quadsim child's pty)."""
+    signer = pwm_signer(request)
     traffic = open_traffic_log(request)
     try:
         transport = open_serial(port, request.baud)
@@ -45,7 +61,8 @@ def serial_link_on(port: str, request: LinkRequest, *, label: str) -> OpenedLink
         raise
     cut = LinkCut(transport) if request.debug_cut else None
     link = SerialLink(cut or transport, fmt=request.fmt,
-                      expected_rate_hz=float(request.params.rates.mcu_hz), traffic=traffic)
+                      expected_rate_hz=float(request.params.rates.mcu_hz), traffic=traffic,
+                      signer=signer)
     closers = [traffic.close] if traffic is not None else []
     fd = transport.fileno()
     return OpenedLink(link, label, WallClock(), command_delay_cycles=1, cut=cut,

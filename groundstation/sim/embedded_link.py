@@ -21,6 +21,7 @@ from firmware_sim.vehicle import ArduinoVehicle
 from protocol.errors import ConfigError
 from protocol.mavlink import SigningKey
 from protocol.preset import VehicleParams
+from protocol.pwm_key import read_pwm_key
 from protocol.wire_format import WireFormat
 
 from ..commands import SetpointCommand
@@ -30,7 +31,7 @@ from ..links.mavlink_link import STATE_PERIOD_US, MavlinkLink
 from ..links.mavlink_open import mavlink_traffic_log
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
-from ..links.serial_open import open_traffic_log
+from ..links.serial_open import open_traffic_log, pwm_signer, refuse_pwm_key
 from ..teleop.gimbal import GimbalLimits
 from .ideal_link import IdealLink, IdealVehicle
 
@@ -102,13 +103,15 @@ class LockstepClock:
 
 
 def build_vehicle(scheduler: Scheduler, params: VehicleParams, fmt: WireFormat,
-                  sim: SimVehicle) -> ArduinoVehicle:
-    """The embedded Arduino vehicle with the flight's options (one place to change them)."""
+                  sim: SimVehicle, *, auth_key: bytes | None = None) -> ArduinoVehicle:
+    """The embedded Arduino vehicle with the flight's options (one place to change them);
+    ``auth_key``: the drone accepts only commands signed with it."""
     extra = {} if sim.rate_cutoff_hz is None else {"rate_cutoff_hz": sim.rate_cutoff_hz}
     return ArduinoVehicle(scheduler, params, fmt=fmt, data_rate=sim.data_rate, loss=sim.loss,
                           seed=sim.seed, failsafe_timeout_s=sim.failsafe_timeout_s,
                           serial_byte_error_rate=sim.serial_garble, state12=sim.state12,
-                          airborne=sim.state12 is not None, estimator=sim.estimator, **extra)
+                          airborne=sim.state12 is not None, estimator=sim.estimator,
+                          auth_key=auth_key, **extra)
 
 
 def open_embedded(target: str, request: LinkRequest) -> OpenedLink:
@@ -135,6 +138,7 @@ def _open_ideal(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
     if sim.estimator != "truth":
         raise ConfigError(f"{sim.estimator} needs --link nrf24 (the ideal link reports the "
                           "plant's true state)", key="--estimator")
+    refuse_pwm_key(request, "the ideal link has no radio (use --link nrf24)")
     params = request.params
     plant = Plant(params, state12=sim.state12, hovering=sim.state12 is not None,
                   on_ground=sim.state12 is None)
@@ -149,15 +153,20 @@ def _open_ideal(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
 def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, scheduler: Scheduler,
                 pacer: WallPacer | None) -> OpenedLink:
     params = request.params
-    vehicle = build_vehicle(scheduler, params, fmt, sim)
+    # the drone is given the same key file (the counter is the ground station's own)
+    auth_key = None if request.pwm_key is None else read_pwm_key(request.pwm_key)
+    signer = pwm_signer(request)
+    vehicle = build_vehicle(scheduler, params, fmt, sim, auth_key=auth_key)
     if sim.cut_link_at_s is not None:
         vehicle.air.cut(s_to_us(sim.cut_link_at_s))
     traffic = open_traffic_log(request)
     cut = LinkCut(vehicle.host) if request.debug_cut else None
     link = SerialLink(cut or vehicle.host, fmt=fmt,
                       failsafe_timeout_s=sim.failsafe_timeout_s,
-                      expected_rate_hz=float(params.rates.mcu_hz), traffic=traffic)
-    return OpenedLink(link, f"embedded vehicle ({params.name}, nRF24 {sim.data_rate})",
+                      expected_rate_hz=float(params.rates.mcu_hz), traffic=traffic,
+                      signer=signer)
+    return OpenedLink(link, f"embedded vehicle ({params.name}, nRF24 {sim.data_rate}"
+                            f"{', signed commands' if signer else ''})",
                       LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer),
                       command_delay_cycles=1,
                       predictor_delay_s=ack_payload_delay_s(params, fmt, sim.data_rate),
@@ -168,6 +177,7 @@ def _open_nrf24(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
 def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, scheduler: Scheduler,
                   pacer: WallPacer | None) -> OpenedLink:
     """The Pixhawk-class vehicle over MAVLink, its datagrams carried in memory."""
+    refuse_pwm_key(request, "a MAVLink vehicle signs with --signing-key")
     signing = SigningKey.read(request.signing_key) if request.signing_key else None
     noise = EstimateNoise.none() if sim.estimator == "truth" else EstimateNoise()
     vehicle = PixhawkVehicle(scheduler, request.params, seed=sim.seed, signing=signing,

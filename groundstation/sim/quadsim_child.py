@@ -21,13 +21,14 @@ import time
 from pathlib import Path
 
 from protocol.errors import ConfigError
+from protocol.pwm_key import read_pwm_key
 from protocol.wire_format import WireFormat
 
 from ..control.predictor import ack_payload_delay_s
 from ..links.datagram import UdpTransport
 from ..links.mavlink_open import mavlink_link_on
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
-from ..links.serial_open import serial_link_on
+from ..links.serial_open import refuse_pwm_key, serial_link_on
 
 START_TIMEOUT_S = 60.0  # quadsim compiles its plant first when the numba cache is cold
 STOP_TIMEOUT_S = 3.0
@@ -64,7 +65,11 @@ def open_quadsim_pty(target: str, request: LinkRequest) -> OpenedLink:
         raise ConfigError("a quadsim child starts on the ground with its defaults: no start "
                           "state, link cut or rate cut-off", key="--link")
     fmt = WireFormat(request.fmt or WireFormat.BINARY)
-    child = VehicleChild.start(quadsim_argv(sim, fmt),
+    argv = quadsim_argv(sim, fmt)
+    if request.pwm_key is not None:
+        read_pwm_key(request.pwm_key)  # a refused key fails here, before a child starts
+        argv += ["--pwm-key", str(request.pwm_key)]
+    child = VehicleChild.start(argv,
                                stderr_path=request.sibling_log("quadsim.log"))
     try:
         opened = serial_link_on(child.endpoint, request, label=(
@@ -97,6 +102,7 @@ def open_quadsim_pixhawk(target: str, request: LinkRequest) -> OpenedLink:
     if sim.state12 is not None or sim.cut_link_at_s is not None:
         raise ConfigError("a quadsim child starts on the ground: no start state or link cut",
                           key="--link")
+    refuse_pwm_key(request, "a MAVLink vehicle signs with --signing-key")
     transport = UdpTransport("udpin:127.0.0.1:0")
     port = transport.port
     argv = [sys.executable, "-m", "firmware_sim.cli", "--vehicle", "pixhawk", "--preset",

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -51,6 +52,7 @@ class SimOptions:
     latency_comp: bool = True
     estimator: str = "truth"
     rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ
+    pwm_key: Path | None = None
 
     def __post_init__(self):
         if self.estimator not in ESTIMATORS:
@@ -80,7 +82,8 @@ class ScenarioRun:
         self.options = options
         spec = FlightSpec(url=f"embedded:{options.link}", fmt=options.fmt,
                           sim=options.vehicle(scenario), controller=options.controller,
-                          latency_comp=options.latency_comp, peer_timeout_s=None)
+                          latency_comp=options.latency_comp, peer_timeout_s=None,
+                          pwm_key=options.pwm_key)
         self.flight = build_flight(spec, pilot=TrajectoryPilot(scenario.trajectory),
                                    params=params)
         self.session = self.flight.session

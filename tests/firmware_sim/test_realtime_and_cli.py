@@ -142,10 +142,15 @@ def test_bad_arguments_give_one_line_and_status_2(argv, text, capsys):
 def test_key_files_must_hold_64_hex_characters(tmp_path, capsys):
     bad = tmp_path / "bad.key"
     bad.write_text("abcd")
+    bad.chmod(0o600)
     assert cli.main(["--pwm-key", str(bad), "--lockstep", "--duration", "0.1"]) == 2
-    assert "64 hex characters" in capsys.readouterr().err
+    assert "64 hexadecimal characters" in capsys.readouterr().err
     good = tmp_path / "good.key"
     good.write_text("11" * 32 + "\n")
-    assert cli.read_key_file(good) == b"\x11" * 32
+    good.chmod(0o644)
+    assert cli.main(["--pwm-key", str(good), "--lockstep", "--duration", "0.1"]) == 2
+    assert "chmod 600" in capsys.readouterr().err  # a secret others can read is refused
+    good.chmod(0o600)
+    assert cli.read_pwm_key(good) == b"\x11" * 32
     assert cli.main(["--pwm-key", str(tmp_path / "missing"), "--lockstep",
                      "--duration", "0.1"]) == 2
