@@ -7,6 +7,10 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: run test bench fuzz lint clean
 
+# make fuzz SECONDS=N [TARGET=name ...]: the whole run's time box, and which targets
+SECONDS ?= 60
+TARGET ?=
+
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q -e '.[dev,cluster]'
@@ -23,10 +27,10 @@ bench: $(STAMP)
 	$(BIN)/quadgs bench --json bench.json
 
 fuzz: $(STAMP)
-	$(BIN)/python tools/fuzz_codecs.py
+	$(BIN)/python -m tools.fuzz --seconds $(SECONDS) $(foreach t,$(TARGET),--target $(t))
 
 lint: $(STAMP)
 	$(BIN)/ruff check protocol firmware_sim groundstation tests tools
 
 clean:
-	rm -rf $(VENV) build *.egg-info bench.json
+	rm -rf $(VENV) build *.egg-info bench.json fuzz-out

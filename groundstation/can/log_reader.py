@@ -25,6 +25,7 @@ import gzip
 import io
 import logging
 import os
+import zlib
 from collections import deque
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -224,9 +225,9 @@ def _open(path: Path, fmt: LogFormat, gz: bool) -> IO:
             raw = gzip.open(path, "rb")
             try:
                 raw.peek(1)  # not gzip at all: fail here, as an unreadable file
-            except (OSError, EOFError):
+            except (OSError, EOFError, zlib.error) as exc:
                 raw.close()
-                raise
+                raise OSError(_describe(exc)) from None
             if fmt.binary:
                 return raw
             return io.TextIOWrapper(raw, encoding=TEXT_ENCODING, errors="replace")
@@ -272,7 +273,7 @@ class _Lines:
             line = next(self._file)
         except StopIteration:
             raise
-        except (OSError, EOFError, ValueError) as exc:  # gzip cut off or corrupt
+        except (OSError, EOFError, ValueError, zlib.error) as exc:  # gzip cut off or corrupt
             self.io_error = _describe(exc)
             raise StopIteration from None
         self.line_no += 1

@@ -52,14 +52,18 @@ _REJECT_CAUSES: tuple[tuple[type[DecodeError], str], ...] = (
 )
 
 
+#: A log's clock may leap ahead by at most this much between two frames (a day), µs.
+MAX_TIME_LEAP_US = 86_400_000_000
+
+
 @dataclass(frozen=True)
 class CarSourceStats:
     """A snapshot of a source's counters.
 
     ``frames_read == frames_decoded + frames_rejected + unknown_ids + error_frames``;
     ``rejected`` splits ``frames_rejected`` by cause, ``unknown_by_id`` counts the unknown
-    identifiers.  ``time_regressions``: log timestamps that stepped back (held at the previous
-    one); ``lines_ignored``: lines of a text log that gave no frame (header, comments, unknown
+    identifiers.  ``time_regressions``: log timestamps that stepped back or leapt ahead by more
+    than :data:`MAX_TIME_LEAP_US` (held at the previous one); ``lines_ignored``: lines of a text log that gave no frame (header, comments, unknown
     text).  The rest are the assembler's counters (:class:`~.assembler.AssemblyStats`).
     """
 
@@ -260,10 +264,14 @@ class LogCarSource:
         return self._next
 
     def _caller_time(self, timestamp_s: float) -> int:
-        if self._first_s is None:
+        if self._first_s is None and math.isfinite(timestamp_s):
             self._first_s = timestamp_s
-        rel_us = round((timestamp_s - self._first_s) * 1e6)
-        if rel_us < self._last_rel_us:  # a log's clock stepping back: keep time monotonic
+        rel = (timestamp_s - self._first_s) * 1e6 if self._first_s is not None else math.nan
+        rel_us = round(rel) if math.isfinite(rel) else -1
+        # a log's clock stepping back, or leaping ahead further than any logger pauses, or no
+        # number at all (a garbled timestamp, which would otherwise hold the rest of the log
+        # back for ever): counted, and time kept monotonic
+        if not self._last_rel_us <= rel_us <= self._last_rel_us + MAX_TIME_LEAP_US:
             self._regressions += 1
             rel_us = self._last_rel_us
         self._last_rel_us = rel_us

@@ -219,6 +219,11 @@ class MavlinkCodec:
             parser.buf_index = 0
             parser.expected_length = _common.HEADER_LEN_V1 + 2
 
+    @property
+    def pending_bytes(self) -> int:
+        """Bytes held for a packet not yet complete (a stream's next packet has begun)."""
+        return self._parser.buf_len()
+
     def next_message(self):
         """The next accepted message (a pymavlink message object), or None."""
         return self._out.popleft() if self._out else None
