@@ -52,6 +52,8 @@ class Air:
         self.loss = LossProcess(spec, rng)
         self._chips: list[Nrf24Chip] = []
         self._edges: list[float] = []       # sorted cut/restore instants; odd count inside = cut
+        #: A radio that may answer before the addressed receiver (firmware_sim.radio.attacker)
+        self.intruder = None
 
     # -- wiring and link control ------------------------------------------------------------
     def attach(self, chip: Nrf24Chip) -> None:
@@ -150,6 +152,8 @@ class Air:
         if heard is not packet:              # corrupted, yet the CRC passed
             crc = esb_crc(heard.address, heard.pcf(), heard.payload, receiver.config.crc_bytes)
         ack_payload = receiver.accept(heard, crc, pipe, t_end_us)
+        if self.intruder is not None:
+            ack_payload = self.intruder.answer(heard, ack_payload, t_end_us)
         if ack_payload is None:
             return None
         ack = EsbPacket(address=packet.address, pid=packet.pid, no_ack=False,
