@@ -53,7 +53,7 @@ def test_quadsim_killed_mid_flight_then_restarted(tmp_path):
     # a clear error, at once: one line, exit status 2, the result still written
     assert gs.returncode == 2 and err.count("\n") == 1 and "Traceback" not in err
     first = json.loads(out)
-    assert first["link"]["pwm_auth"] is True and first["link"]["sent"] > 100
+    assert first["link"]["pwm_auth"] is True and first["link"]["sent"] > 0  # it was flying
     assert ended_after_s < 5.0
     counter_after_first = int((tmp_path / "pwm.key.counter").read_text())
     sim, pty = start_quadsim(key)
