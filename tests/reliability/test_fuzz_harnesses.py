@@ -77,4 +77,4 @@ def test_the_command_line_lists_targets_and_refuses_an_unknown_one(capsys):
     assert fuzz_main(["--list"]) == 0
     assert "can.log.blf" in capsys.readouterr().out
     assert fuzz_main(["--engine", "random", "--runs", "50", "--target", "pwm.payload"]) == 0
-    assert "1 of 1 targets kept the invariant (random)" in capsys.readouterr().out
+    assert "1 of 1 targets run kept the invariant (random)" in capsys.readouterr().out

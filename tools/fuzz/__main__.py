@@ -6,7 +6,8 @@
     python -m tools.fuzz --list
     python -m tools.fuzz --write-seeds
 
-``--seconds`` is the time box of the whole run, shared equally by the targets; ``--runs N``
+``--seconds`` is the time box of the whole run, shared equally by the targets (those a spent
+box leaves out are named); ``--runs N``
 runs each target for N inputs instead (``--runs 1000000`` is the acceptance run).  The engine
 is atheris (coverage-guided, one child process per target) when it is installed, else the
 seeded random mutator (say so on the first line).  One line per target: inputs, rate, coverage
@@ -18,6 +19,7 @@ otherwise, 2 on bad arguments.
 from __future__ import annotations
 
 import sys
+import time
 
 from protocol.cli import OneLineParser, nonneg_int, positive_float, run_cli
 
@@ -70,22 +72,31 @@ def main(argv: list[str] | None = None) -> int:
     elif engine == "atheris" and not atheris_available():
         raise UsageError("fuzz: --engine atheris, but atheris is not installed "
                          "(pip install atheris)")
-    share = None if args.runs is not None else args.seconds / len(targets)
-    failed = 0
-    for h in targets:
+    # the time box is the whole run's: each target gets an equal share of what is left, and
+    # once it is spent (a child's start-up counts) the rest are not started
+    deadline = None if args.runs is not None else time.monotonic() + args.seconds
+    failed = ran = 0
+    for i, h in enumerate(targets):
+        share = None
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                print(f"fuzz: the {args.seconds:g} s are spent: {len(targets) - i} targets "
+                      f"not run ({', '.join(t.name for t in targets[i:])})")
+                break
+            share = left / (len(targets) - i)
         if engine == "atheris":
             report = run_atheris(h, runs=args.runs, seconds=share, seed=args.seed,
                                  nice=args.nice)
         else:
             report = run_random(h, cases=args.runs, seconds=share, seed=args.seed)
+        ran += 1
         print(report.line(), flush=True)
         if report.violation:
             failed += 1
             print(report.violation, flush=True)
-    total = len(targets)
-    print(f"fuzz: {total - failed} of {total} targets kept the invariant ({engine})")
+    print(f"fuzz: {ran - failed} of {ran} targets run kept the invariant ({engine})")
     return 1 if failed else 0
-
 
 if __name__ == "__main__":
     sys.exit(run_cli("fuzz", main))
