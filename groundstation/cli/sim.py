@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from protocol.wire_format import WireFormat
 
@@ -64,6 +65,9 @@ def register(subparsers) -> None:
                         "given in radians)")
     p.add_argument("--speed", type=positive_float, default=2.0, metavar="M_S",
                    help="ellipse cruise speed")
+    p.add_argument("--pwm-key", type=Path, default=None, metavar="FILE",
+                   help="--link nrf24: authenticated motor commands, the drone given the same "
+                        "key (64 hex characters, mode 0600; counter in FILE.counter)")
     p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
     p.set_defaults(func=run)
 
@@ -103,7 +107,8 @@ def _options(args: argparse.Namespace):
                       speed_m_s=args.speed, data_rate=args.data_rate, loss=args.loss,
                       cut_link_at_s=args.cut_link_at, failsafe_timeout_s=args.failsafe_timeout,
                       serial_garble=args.serial_garble, latency_comp=args.latency_comp,
-                      estimator=args.estimator, spikes=args.spikes, **extra)
+                      estimator=args.estimator, spikes=args.spikes, pwm_key=args.pwm_key,
+                      **extra)
 
 
 def _endurance(args: argparse.Namespace) -> int:
