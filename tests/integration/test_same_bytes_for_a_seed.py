@@ -32,16 +32,18 @@ from protocol.preset import load_preset
 
 GE_LOSS_BER = "ge:p_good=0.02,p_bad=0.9,good_ms=300,bad_ms=40,ber=2e-4"
 
-#: flight name -> (wire digest, figures digest): the first 16 hex digits of each SHA-256
+#: flight name -> (wire digest, figures digest): the first 16 hex digits of each SHA-256.
+#: The figures of the nRF24 flights were pinned again, wire digests untouched, when their result
+#: gained one field (``pwm_auth``: whether the motor commands were authenticated).
 PINNED = {
     "sim-ideal-hover": ('723ea093c1cb965e', 'd039ce80b72ad657'),
     "sim-ideal-step-ascii": ('05a7fc1fe8b62bb1', '9724fce13d24c19d'),
-    "sim-nrf24-truth-hover": ('c5328bad00f46bdf', '9ee68c4e577e422e'),
-    "sim-nrf24-kf-hover": ('1756e3c963698229', 'd0fe821edcdb5394'),
-    "sim-nrf24-kthkf-ascii-250k": ('429a4db251cb1732', 'df8aaaf0ede2a954'),
-    "sim-nrf24-loss-ber-garble": ('ac585d8920b767d5', '5a7f628298297f4a'),
-    "sim-nrf24-cut-link": ('fc7276c5d11962e5', 'c2a92f3e7fecc866'),
-    "fly-nrf24-kf-keys": ('2dd05ece73241a43', 'bd03ed45c55b4507'),
+    "sim-nrf24-truth-hover": ('c5328bad00f46bdf', '4322ce29f99073b0'),
+    "sim-nrf24-kf-hover": ('1756e3c963698229', 'dfc8107db59bf183'),
+    "sim-nrf24-kthkf-ascii-250k": ('429a4db251cb1732', 'ccf7e48b6dd60c32'),
+    "sim-nrf24-loss-ber-garble": ('ac585d8920b767d5', '61dbe28d813cecee'),
+    "sim-nrf24-cut-link": ('fc7276c5d11962e5', '3cb984fef476b59a'),
+    "fly-nrf24-kf-keys": ('2dd05ece73241a43', '6b576589a60f8b50'),
     "fly-ideal-keys": ('3e9ebe917a774884', 'd2f62555783bdcda'),
     "fly-pixhawk-keys": ('f139cca649c4db2f', 'be00717d33db1325'),
     "race-ideal": ('9fcd2745969f4f07', 'a957896c067bde5d'),
