@@ -69,12 +69,42 @@ class LogFormat:
     kwargs: Mapping[str, object] = field(default_factory=dict)
 
 
+class BlfObjectReader(can.BLFReader):
+    """python-can's BLF reader, refusing an object inside a container that claims to be shorter
+    than its own base header: python-can's inner loop would stand on such an object for ever
+    (an unknown header version skips by the object's size, here zero).  The objects before it
+    are read; the log ends there with :class:`can.io.blf.BLFParseError`."""
+
+    def _parse_data(self, data: bytes) -> Iterator[can.Message]:
+        end = _first_undersized_object(data)
+        if end is None:
+            yield from super()._parse_data(data)
+            return
+        yield from super()._parse_data(data[:end])
+        raise can.io.blf.BLFParseError(f"an object of under {_BLF_OBJECT_HEADER_SIZE} bytes")
+
+
+def _first_undersized_object(data: bytes) -> int | None:
+    """Where the chain of objects in a container's ``data`` meets one whose declared size is
+    under its base header's, walking it as python-can does; None if it never does."""
+    pos = 0
+    while pos + _BLF_OBJECT_HEADER_SIZE <= len(data):
+        pos = data.find(b"LOBJ", pos, pos + 8)
+        if pos < 0 or pos + _BLF_OBJECT_HEADER_SIZE > len(data):
+            return None
+        obj_size = int.from_bytes(data[pos + 8:pos + 12], "little")
+        if obj_size < _BLF_OBJECT_HEADER_SIZE:
+            return pos
+        pos += obj_size
+    return None
+
+
 #: Absolute ASC timestamps (from the header's date) like every other format's; python-can's
 #: default is relative to the measurement start.
 LOG_FORMATS: dict[str, LogFormat] = {
     f.suffix: f for f in (
         LogFormat(".asc", can.ASCReader, False, {"relative_timestamp": False}),
-        LogFormat(".blf", can.BLFReader, True),
+        LogFormat(".blf", BlfObjectReader, True),
         LogFormat(".csv", can.CSVReader, False),
         LogFormat(".log", can.CanutilsLogReader, False),
         LogFormat(".trc", can.TRCReader, False),

@@ -204,6 +204,28 @@ def test_a_corrupt_blf_object_ends_the_log_with_a_message(tmp_path):
     assert reader.error.startswith(f"corrupt at byte {second + 16}")
 
 
+def test_a_blf_object_shorter_than_its_header_ends_the_log_instead_of_hanging(tmp_path):
+    # python-can's inner loop skips an object of unknown header version by its declared size;
+    # a size of zero would keep it on the same object for ever
+    messages = sample_messages(200)
+    full = tmp_path / "full.blf"
+    with can.Logger(full, compression_level=0) as writer:   # objects in plain containers
+        for msg in messages:
+            writer.on_message_received(msg)
+    data = bytearray(full.read_bytes())
+    container = data.index(b"LOBJ", 144)                      # after the file header
+    inner = [i for i in range(container + 32, len(data)) if data[i:i + 4] == b"LOBJ"]
+    victim = inner[100]
+    data[victim + 6:victim + 8] = (7).to_bytes(2, "little")   # an unknown header version
+    data[victim + 8:victim + 12] = (0).to_bytes(4, "little")  # and a size of zero
+    bad = tmp_path / "bad.blf"
+    bad.write_bytes(bytes(data))
+    got, reader = read_all(bad)
+    same_frames(got, messages[:len(got)])
+    assert len(got) == 100
+    assert "an object of under 16 bytes" in reader.error
+
+
 @pytest.mark.parametrize("suffix", [".asc.gz", ".blf.gz", ".log.gz"])
 def test_a_truncated_gzip_log_gives_what_came_before_and_one_line(tmp_path, suffix):
     messages = sample_messages(3000)
