@@ -222,12 +222,22 @@ STACKS = (("ideal_link", "ideal", "truth"), ("full_link", "nrf24", "truth"),
           ("real_stack", "nrf24", "kf"))
 
 
+def same_figures(today: dict, baseline: dict) -> bool:
+    """Both trees flew the same flight: every figure both report is equal (a result may have
+    gained a field since the baseline, at any depth; one it lost, or that differs, is not the
+    same flight)."""
+    if isinstance(today, dict) and isinstance(baseline, dict):
+        return baseline.keys() <= today.keys() and all(same_figures(today[k], baseline[k])
+                                                       for k in baseline)
+    return today == baseline
+
+
 def speed_figures(sim_s: float = 10.0) -> Iterator[Row]:
     """The lockstep hover on each stack, today's code beside the code before the speed work
     (:mod:`.baseline`), each measured by :mod:`.bench_driver` in a child process of its own,
     one after the other; then the start-up of ``quadgs sim hover --duration 0.1`` and where
     each stack's cycle goes, stage by stage, on both trees.  ``*_same_figures`` is 1 when
-    both trees flew the very same flight (their result digests agree).  Without a git
+    both trees flew the very same flight (:func:`same_figures`).  Without a git
     checkout there is no baseline: today's figures only."""
     from .baseline import ROOT, baseline_tree, run_driver, startup_s
 
@@ -246,8 +256,8 @@ def speed_figures(sim_s: float = 10.0) -> Iterator[Row]:
             yield f"{name}_speedup", got[""]["rtf"] / got["_baseline"]["rtf"], "ratio"
             yield f"{name}_cpu_speedup", got[""]["cpu_rtf"] / got["_baseline"]["cpu_rtf"], \
                 "ratio"
-            yield f"{name}_same_figures", float(got[""]["figures"] ==
-                                                got["_baseline"]["figures"]), "bool"
+            yield f"{name}_same_figures", float(same_figures(got[""]["figures"],
+                                                             got["_baseline"]["figures"])), "bool"
     startup = {suffix: startup_s(tree) for suffix, tree in trees.items()}
     for suffix, wall_s in startup.items():
         yield f"startup_sim_hover{suffix}_s", wall_s, "s"

@@ -12,7 +12,7 @@ Measurements
 ``hover link=ideal|nrf24 estimator=truth|kf seconds=S repeats=N``
     The best real-time factor of N lockstep hovers of S simulated seconds (warm: one short
     flight first), the same on the process's CPU time (steadier on a shared machine), and the
-    flight's figures digest (the two trees must agree).
+    flight's figures (the two trees must agree on every one both report).
 ``race link=... trials=N workers=W``
     Trials per second of N race trials (AE353, seven gates) on W worker processes (W = 0: a
     Dask LocalCluster of two worker processes), and how many finished.
@@ -26,7 +26,6 @@ Measurements
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
@@ -44,7 +43,7 @@ def hover(link: str = "ideal", estimator: str = "truth", seconds: str = "10",
 
     params = load_preset("kth")
     run_scenario(params, SimOptions("hover", duration_s=0.2, link=link, estimator=estimator))
-    best, best_cpu, digest = 0.0, 0.0, None
+    best, best_cpu, figures = 0.0, 0.0, None
     for _ in range(int(repeats)):
         cpu0 = time.process_time()
         result = run_scenario(params, SimOptions("hover", duration_s=float(seconds), link=link,
@@ -52,9 +51,9 @@ def hover(link: str = "ideal", estimator: str = "truth", seconds: str = "10",
         cpu_s = time.process_time() - cpu0
         best = max(best, result.pop("sim_rtf"))
         best_cpu = max(best_cpu, result["duration_s"] / cpu_s)
-        digest = hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()[:16]
+        figures = json.loads(json.dumps(result, sort_keys=True))
     # the CPU-time factor: what the flight costs this process, whatever else runs on the machine
-    return {"rtf": best, "cpu_rtf": best_cpu, "figures": digest}
+    return {"rtf": best, "cpu_rtf": best_cpu, "figures": figures}
 
 
 def race(link: str = "ideal", trials: str = "100", workers: str = "1") -> dict:
