@@ -130,7 +130,7 @@ def _check_pixhawk(args: argparse.Namespace) -> None:
         raise UsageError("quadsim: --lockstep runs the vehicle alone; it cannot bridge a "
                          "real-time peer (drop --mavlink)")
     if args.mavlink is not None:
-        from firmware_sim.realtime import parse_udp_url
+        from protocol.udp_url import parse_udp_url
 
         try:
             parse_udp_url(args.mavlink)

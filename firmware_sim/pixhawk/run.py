@@ -1,7 +1,7 @@
 """``quadsim --vehicle pixhawk``: the Pixhawk alone in lockstep, or in real time on UDP.
 
 Real time: the vehicle's datagram link is bridged to a UDP socket
-(:class:`~firmware_sim.realtime.UdpBridge`); the first stdout line is ``udp:HOST:PORT``, where it
+(:class:`~firmware_sim.udp_bridge.UdpBridge`); the first stdout line is ``udp:HOST:PORT``, where it
 receives; simulated time 0 is the wall clock's now (the signing clock follows it); the run ends
 at ``--duration`` or a signal and prints a one-line summary on stderr.
 """
@@ -53,20 +53,20 @@ def summary_line(stats: dict, report) -> str:
 
 
 def run_pixhawk_realtime(args: argparse.Namespace) -> int:
-    from firmware_sim import realtime
+    from firmware_sim import realtime, udp_bridge
 
     from ..cli import DEFAULT_MAVLINK
 
     url = args.mavlink or DEFAULT_MAVLINK
     scheduler, vehicle = build_pixhawk(args, epoch_unix_us=time.time_ns() // 1000)
     try:
-        bridge = realtime.UdpBridge(url)
+        bridge = udp_bridge.UdpBridge(url)
     except OSError as exc:
         raise ConfigError(f"cannot open {url}: {exc.strerror or exc}", source="--mavlink") \
             from None
     realtime.pace_garbage_collector(scheduler)
     try:
-        realtime.attach_datagram_bridge(scheduler, vehicle.host, bridge)
+        udp_bridge.attach_datagram_bridge(scheduler, vehicle.host, bridge)
         host, port = bridge.local_address
         print(f"udp:{host}:{port}", flush=True)
         report = realtime.run_realtime(scheduler, bridge, args.duration)

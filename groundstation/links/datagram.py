@@ -15,28 +15,12 @@ from __future__ import annotations
 import socket
 
 from protocol.errors import ConfigError
+from protocol.udp_url import parse_udp_url
 
 #: Datagrams read per call at most (a 50 Hz stream of several messages, with room to spare).
 MAX_DATAGRAMS = 256
 #: The largest MAVLink 2 packet is 280 bytes; several may share a datagram.
 MAX_DATAGRAM_BYTES = 65535
-
-
-def parse_udp_url(url: str) -> tuple[str, str, int]:
-    """``(mode, host, port)`` of ``udpin:HOST:PORT`` or ``udpout:HOST:PORT``.
-
-    Raises
-    ------
-    ConfigError
-        Not of that form (one line saying what is expected).
-    """
-    mode, _, rest = url.partition(":")
-    host, _, port_text = rest.rpartition(":")
-    if mode not in ("udpin", "udpout") or not host or not port_text.isdigit() \
-            or not 0 <= int(port_text) <= 65535:
-        raise ConfigError(f"a MAVLink UDP link is udpin:HOST:PORT or udpout:HOST:PORT, "
-                          f"not {url!r}", key="--mavlink")
-    return mode, host, int(port_text)
 
 
 class UdpTransport:
@@ -50,7 +34,7 @@ class UdpTransport:
     """
 
     def __init__(self, url: str):
-        mode, host, port = parse_udp_url(url)
+        mode, host, port = parse_udp_url(url, key="--mavlink")
         self.url = url
         self.mode = mode
         self.datagrams_in = self.datagrams_out = self.send_failures = 0

@@ -8,7 +8,7 @@ import socket
 
 import pytest
 
-from firmware_sim import cli, realtime
+from firmware_sim import cli, udp_bridge
 from firmware_sim.pixhawk import PixhawkVehicle
 from firmware_sim.scheduler import Scheduler, WallPacer
 from protocol.mavlink import MavlinkCodec
@@ -65,14 +65,14 @@ def test_an_unreadable_or_empty_signing_key_is_one_line(tmp_path, capsys):
 def test_the_udp_bridge_answers_whoever_sends_and_carries_datagrams_one_for_one():
     sched = Scheduler()
     vehicle = PixhawkVehicle(sched, BORGWARNER)
-    bridge = realtime.UdpBridge("udpin:127.0.0.1:0")
+    bridge = udp_bridge.UdpBridge("udpin:127.0.0.1:0")
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     peer.bind(("127.0.0.1", 0))
     peer.setblocking(False)
     gcs = MavlinkCodec(255, 190)
     wall = FakeWall()
     try:
-        realtime.attach_datagram_bridge(sched, vehicle.host, bridge)
+        udp_bridge.attach_datagram_bridge(sched, vehicle.host, bridge)
         sched.run_until(1_500_000, WallPacer(sleep=wall.sleep, monotonic_ns=wall.monotonic_ns))
         assert bridge.datagrams_out == 0 and bridge.bytes_dropped > 0   # nobody to send to
         peer.sendto(gcs.encode(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0,
