@@ -10,8 +10,10 @@ from groundstation.cli.main import main
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["fly", "--mavlink", "udpin:nowhere"], "not a UDP endpoint (udpin:HOST:PORT or udpout:HOST:PORT)"),
-    (["fly", "--headless", "--mavlink", "tcp:127.0.0.1:5760"], "not a UDP endpoint (udpin:HOST:PORT or"),
+    (["fly", "--mavlink", "udpin:nowhere"],
+     "not a UDP endpoint (udpin:HOST:PORT or udpout:HOST:PORT)"),
+    (["fly", "--headless", "--mavlink", "tcp:127.0.0.1:5760"],
+     "not a UDP endpoint (udpin:HOST:PORT or"),
     (["fly", "--headless", "--mavlink", "udpin:127.0.0.1:0", "--peer-timeout", "0.3"],
      "no answer from MAVLink vehicle on udpin:127.0.0.1:0 within 0.3 s"),
     (["fly", "--link", "ideal"], "--link ideal is for --headless"),
