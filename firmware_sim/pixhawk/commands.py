@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from protocol.mavlink import mavlink_messages
 
 from .commander import FORCE_MAGIC, MavResult
-from .gimbal import Controller
+from .gimbal import MavlinkComponent
 from .messages import FlightMode
 from .telemetry import AUTOPILOT_COMPONENT, BUILDERS, GIMBAL_COMPONENT, STREAMS
 
@@ -38,7 +38,7 @@ class CommandArgs:
 
     command: int
     params: tuple[float, float, float, float, float, float, float]
-    sender: Controller
+    sender: MavlinkComponent
     component: int
     frame: int | None = None
 

@@ -23,7 +23,7 @@ from protocol.mavlink import MavlinkCodec, SigningKey, mavlink_messages
 from .commander import MavResult
 from .commands import COMMAND_TABLES, CommandArgs, apply_pitch_yaw, set_custom_mode
 from .datagram import DatagramEndpoint
-from .gimbal import Controller
+from .gimbal import MavlinkComponent
 from .messages import NAN
 from .setpoints import setpoint_from_local_ned
 from .telemetry import (
@@ -145,8 +145,8 @@ class MavlinkEndpoint:
         self.flush_texts()
 
     @staticmethod
-    def _sender(msg) -> Controller:
-        return Controller(msg.get_srcSystem(), msg.get_srcComponent())
+    def _sender(msg) -> MavlinkComponent:
+        return MavlinkComponent(msg.get_srcSystem(), msg.get_srcComponent())
 
     def _addressed(self, msg) -> int | None:
         """The component that answers a targeted message, or None if it is not for us."""

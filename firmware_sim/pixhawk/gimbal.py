@@ -140,14 +140,14 @@ class GimbalDevice:
 
 
 @dataclass(frozen=True)
-class Controller:
+class MavlinkComponent:
     """A MAVLink (system, component) pair; (0, 0) is nobody."""
 
     system_id: int = 0
     component_id: int = 0
 
 
-NOBODY = Controller()
+NOBODY = MavlinkComponent()
 
 
 class GimbalManager:
@@ -169,11 +169,11 @@ class GimbalManager:
         self.roi: tuple[float, float, float] | None = None
 
     # -- control ------------------------------------------------------------------------
-    def may_command(self, sender: Controller) -> bool:
+    def may_command(self, sender: MavlinkComponent) -> bool:
         """Anyone may while nobody has taken control; then only the primary or secondary."""
         return self.primary == NOBODY or sender in (self.primary, self.secondary)
 
-    def configure(self, sender: Controller, sysid_primary: float, compid_primary: float,
+    def configure(self, sender: MavlinkComponent, sysid_primary: float, compid_primary: float,
                   sysid_secondary: float, compid_secondary: float) -> bool:
         """DO_GIMBAL_MANAGER_CONFIGURE's four parameters: an id, 0 (nobody), −1 (unchanged),
         −2 (the sender itself) or −3 (release, if the sender holds it).  False: refused
@@ -186,8 +186,8 @@ class GimbalManager:
         return True
 
     @staticmethod
-    def _resolve(current: Controller, sender: Controller, sysid: float,
-                 compid: float) -> Controller:
+    def _resolve(current: MavlinkComponent, sender: MavlinkComponent, sysid: float,
+                 compid: float) -> MavlinkComponent:
         if math.isnan(sysid) or sysid == -1:
             return current
         if sysid == -2:
@@ -196,7 +196,7 @@ class GimbalManager:
             return NOBODY if current == sender else current
         if sysid <= 0:
             return NOBODY
-        return Controller(int(sysid), 0 if math.isnan(compid) else max(0, int(compid)))
+        return MavlinkComponent(int(sysid), 0 if math.isnan(compid) else max(0, int(compid)))
 
     # -- targets ------------------------------------------------------------------------
     def set_angles(self, pitch_rad: float, yaw_rad: float, *, yaw_earth: bool = False) -> None:

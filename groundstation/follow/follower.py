@@ -53,7 +53,7 @@ class CarFollower:
     filter_name : str
         ``cf`` or ``ekf``.
     config : FollowConfig, optional
-    gimbal_limits : GimbalLimits, optional
+    gimbal_limits : AimLimits, optional
     """
 
     def __init__(self, filter_name: str = "cf", config: FollowConfig | None = None,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
-from ..teleop.gimbal import GimbalLimits
+from ..teleop.gimbal import AimLimits
 from .fusion import wrap_pi
 
 #: Thesis Table 5.4 (FeiYu Tech Mini 3D), deg/s.
@@ -90,7 +90,7 @@ class GimbalPointer:
 
     Parameters
     ----------
-    limits : GimbalLimits, optional
+    limits : AimLimits, optional
         Angle limits, deg (default: the FeiYu Mini 3D's).
     pitch_rate_deg_s, yaw_rate_deg_s : float
         Slew-rate limits.
@@ -103,10 +103,10 @@ class GimbalPointer:
         Whether the last step was cut short by a rate limit.
     """
 
-    def __init__(self, limits: GimbalLimits | None = None, *,
+    def __init__(self, limits: AimLimits | None = None, *,
                  pitch_rate_deg_s: float = PITCH_RATE_DEG_S,
                  yaw_rate_deg_s: float = YAW_RATE_DEG_S):
-        self.limits = limits = limits or GimbalLimits()
+        self.limits = limits = limits or AimLimits()
         self._pitch_range = (math.radians(limits.pitch_min_deg), math.radians(limits.pitch_max_deg))
         self._yaw_range = (math.radians(limits.yaw_min_deg), math.radians(limits.yaw_max_deg))
         self._pitch_rate = math.radians(pitch_rate_deg_s)

@@ -15,7 +15,7 @@ from protocol.mavlink import SigningKey
 
 from ..commands import SetpointCommand
 from ..realtime import WallClock
-from ..teleop.gimbal import GimbalLimits
+from ..teleop.gimbal import AimLimits
 from .datagram import UdpTransport
 from .mavlink_link import STATE_PERIOD_US, MavlinkLink
 from .registry import LinkRequest, OpenedLink
@@ -51,7 +51,7 @@ def mavlink_link_on(transport: UdpTransport, request: LinkRequest, *,
                        epoch_us=time.time_ns() // 1000 - clock.now_us(), traffic=traffic)
     return OpenedLink(link, f"{label}{' (signed)' if signing else ''}", clock,
                       command_delay_cycles=0, input_fds=[transport.fileno()],
-                      commands=SetpointCommand, gimbal=GimbalLimits(),
+                      commands=SetpointCommand, gimbal=AimLimits(),
                       state_period_us=STATE_PERIOD_US)
 
 

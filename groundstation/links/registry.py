@@ -176,7 +176,7 @@ class OpenedLink:
     commands : type
         What the link sends: motor pulses (:class:`~protocol.pwm.PwmCommand`, the laptop
         computes them) or set-points (``SetpointCommand``, the vehicle flies itself).
-    gimbal : GimbalLimits or None
+    gimbal : AimLimits or None
         The vehicle's camera gimbal, when it has one.
     state_period_us : int or None
         How often the vehicle reports its state (None: the preset's MCU period), for the

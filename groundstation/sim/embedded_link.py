@@ -30,7 +30,7 @@ from ..links.cut import LinkCut
 from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
 from ..links.serial_open import open_traffic_log, pwm_signer, refuse_pwm_key
-from ..teleop.gimbal import GimbalLimits
+from ..teleop.gimbal import AimLimits
 from .ideal_link import IdealLink, IdealVehicle
 
 #: How often the ground station's timers run (LINK LOST, heartbeats, keys) besides the polls
@@ -216,7 +216,7 @@ def _open_pixhawk(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedu
                             f"{', signed' if signing else ''})",
                       LockstepClock(scheduler, vehicle.host.arrival, pacer=pacer),
                       command_delay_cycles=0, vehicle=vehicle, commands=SetpointCommand,
-                      gimbal=GimbalLimits(), state_period_us=STATE_PERIOD_US)
+                      gimbal=AimLimits(), state_period_us=STATE_PERIOD_US)
 
 
 #: The embedded links, by the target of their ``embedded:`` URL.

@@ -13,7 +13,7 @@ from .keymap import Action
 
 
 @dataclass(frozen=True)
-class GimbalLimits:
+class AimLimits:
     """What the gimbal can point at, deg (pitch up positive, yaw clockwise from the nose)."""
 
     pitch_min_deg: float = -150.0
@@ -34,8 +34,8 @@ class GimbalAim:
         Bumped at every change (a flight computer sends the target when it moves).
     """
 
-    def __init__(self, limits: GimbalLimits | None = None):
-        self.limits = limits or GimbalLimits()
+    def __init__(self, limits: AimLimits | None = None):
+        self.limits = limits or AimLimits()
         self.pitch_deg = 0.0
         self.yaw_deg = 0.0
         self.changes = 0

@@ -42,7 +42,7 @@ def _pose(m1, m2, m3, m4):
     return pos, np.array([roll, pitch, yaw])
 
 
-class Controller:
+class MarkerPdRacer:
     def reset(self):
         self.aim = None
         self.last = None
@@ -90,4 +90,4 @@ class Controller:
 
 
 def make_controller():
-    return Controller(), "quadstack example (marker pose, PD cascade)"
+    return MarkerPdRacer(), "quadstack example (marker pose, PD cascade)"

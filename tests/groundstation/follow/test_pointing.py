@@ -12,7 +12,7 @@ from groundstation.follow.pointing import (
     point_ned,
     pointing_error_rad,
 )
-from groundstation.teleop.gimbal import GimbalLimits
+from groundstation.teleop.gimbal import AimLimits
 
 
 def test_pitch_down_to_a_car_below_and_heading_relative_to_the_nose():
@@ -64,7 +64,7 @@ def test_the_command_slews_no_faster_than_the_gimbal():
 
 
 def test_the_command_stays_within_the_limits():
-    pointer = GimbalPointer(GimbalLimits(yaw_min_deg=-120.0, yaw_max_deg=120.0),
+    pointer = GimbalPointer(AimLimits(yaw_min_deg=-120.0, yaw_max_deg=120.0),
                             pitch_rate_deg_s=1e4, yaw_rate_deg_s=1e4)
     a = pointer.step(GimbalAngles(math.radians(-170.0), math.radians(179.0)), 1.0)
     assert a.degrees == pytest.approx((-150.0, 120.0))

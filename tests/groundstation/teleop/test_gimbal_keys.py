@@ -2,7 +2,7 @@
 
 import pytest
 
-from groundstation.teleop.gimbal import GimbalAim, GimbalLimits
+from groundstation.teleop.gimbal import AimLimits, GimbalAim
 from groundstation.teleop.modes import Mode
 from groundstation.teleop.pilot import TeleopPilot
 
@@ -30,7 +30,7 @@ def test_arrows_step_the_aim_and_g_centres_it_without_touching_the_mode():
                                                  ("right", 20, "yaw_deg", 120.0),
                                                  ("left", 20, "yaw_deg", -120.0)])
 def test_the_aim_stops_at_the_gimbal_limits(key, n, attr, limit):
-    aim = GimbalAim(GimbalLimits())
+    aim = GimbalAim(AimLimits())
     pilot = TeleopPilot(gimbal=aim)
     for _ in range(n):
         pilot.press(key, 0)

@@ -1,7 +1,7 @@
 """A user controller that answers NaN."""
 
 
-class Controller:
+class NonFiniteController:
     def reset(self):
         pass
 
@@ -10,4 +10,4 @@ class Controller:
 
 
 def make_controller():
-    return Controller(), "nan"
+    return NonFiniteController(), "nan"

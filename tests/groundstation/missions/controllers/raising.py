@@ -2,7 +2,7 @@
 goes on)."""
 
 
-class Controller:
+class RaisingController:
     def reset(self):
         self.calls = 0
 
@@ -14,6 +14,6 @@ class Controller:
 
 
 def make_controller():
-    c = Controller()
+    c = RaisingController()
     c.reset()
     return c, "raises"

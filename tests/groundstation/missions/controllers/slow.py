@@ -3,7 +3,7 @@
 import time
 
 
-class Controller:
+class SlowController:
     def reset(self):
         pass
 
@@ -13,4 +13,4 @@ class Controller:
 
 
 def make_controller():
-    return Controller(), "slow"
+    return SlowController(), "slow"
