@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from protocol import state_packets as sp
+from protocol.state_sample import FIELD_NAMES
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_float = st.floats(width=64)
@@ -47,7 +48,7 @@ def test_fast_decoder_agrees_with_the_per_packet_decoders(sample):
         return
     fast = sp.decode_state(l_pkt, q_pkt)
     slow = sp.StateSample(**(sp.decode_l(l_pkt) | sp.decode_q(q_pkt)))
-    for name in sp.FIELD_NAMES:
+    for name in FIELD_NAMES:
         a, b = getattr(fast, name), getattr(slow, name)
         if isinstance(a, float):
             assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)

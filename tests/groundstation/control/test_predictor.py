@@ -66,7 +66,7 @@ def test_the_laptops_link_delay_agrees_with_the_emulated_radio(rate, fmt):
     # what the laptop computes from the shared configuration vs the emulator's datasheet timing
     from firmware_sim.radio import RadioConfig, write_time_us
     from groundstation.control.predictor import ack_payload_delay_s
-    from protocol.state_packets import PACKET_LENGTHS
+    from protocol.state_sample import PACKET_LENGTHS
     params = load_preset("kth")
     pwm_len = {"binary": 11, "ascii": 15}[fmt]
     emulated_s = 0.01 + write_time_us(PACKET_LENGTHS[fmt][0], pwm_len,
