@@ -42,7 +42,8 @@ from ..events import (
     VehicleOrigin,
 )
 from .base import LinkListener, LinkStatus, NullListener
-from .mavlink_health import ACK_TIMEOUT_US, MavlinkLinkHealth
+from .mavlink_commands import CommandLedger, PendingCommand
+from .mavlink_health import MavlinkLinkHealth
 
 _m = mavlink_messages()
 
@@ -50,8 +51,6 @@ GCS_SYSTEM, GCS_COMPONENT = 255, 190
 VEHICLE_SYSTEM, AUTOPILOT, GIMBAL_DEVICE = 1, 1, 154
 LOST_AFTER_US = 500_000
 HEARTBEAT_PERIOD_US = 1_000_000
-#: An unanswered command is sent again this often.
-RETRY_US = 500_000
 #: ArduCopter's custom-mode numbers (the vehicle's HEARTBEAT.custom_mode).
 MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
               9: "LAND", 16: "POSHOLD"}
@@ -74,16 +73,6 @@ FORCE_DISARM = 21196
 _STATUS_NAMES = {v: k.removeprefix("MAV_STATE_") for k, v in vars(_m).items()
                  if k.startswith("MAV_STATE_") and isinstance(v, int)}
 _FAILSAFE_STATES = frozenset({_m.MAV_STATE_CRITICAL, _m.MAV_STATE_EMERGENCY})
-
-
-class _Pending:
-    """A command waiting for its COMMAND_ACK (or for the vehicle to show it was done)."""
-
-    __slots__ = ("command", "params", "target", "sent_us", "tries")
-
-    def __init__(self, command: int, params: tuple, target: int, now_us: int):
-        self.command, self.params, self.target = command, params, target
-        self.sent_us, self.tries = now_us, 0
 
 
 class MavlinkLink:
@@ -127,10 +116,8 @@ class MavlinkLink:
         self._arrivals: deque[int] = deque()
         self._failsafe = False
         self._failsafe_events = 0
-        self._pending: dict[int, _Pending] = {}
-        self._last_sent_us: dict[int, int] = {}
+        self.commands = CommandLedger()
         self._lost_events = self._recoveries = 0
-        self.sent = self.acked = self.lost_commands = self.denied = 0
         self.setpoints_sent = self.aims_sent = 0
         self._last_text: str | None = None
         self._took_off = False
@@ -157,7 +144,8 @@ class MavlinkLink:
                 self._dispatch(msg, now_us)
         self._watch_state_timeout(now_us)
         self._heartbeat_out(now_us)
-        self._retry_commands(now_us)
+        for pending in self.commands.due(now_us):
+            self._send_command(pending, now_us)
         self._aim_out(now_us)
 
     def send(self, command: SetpointCommand, now_us: int) -> bool:
@@ -203,7 +191,7 @@ class MavlinkLink:
             duplicates=0 if vehicle is None else vehicle.duplicates,
             state_rate_hz=float(len(arrivals)),
             loss_pct=None if vehicle is None else vehicle.loss_pct, rtt_ms=None,
-            sent=self.sent, acked=self.acked, lost=self.lost_commands,
+            sent=self.commands.sent, acked=self.commands.acked, lost=self.commands.lost,
             crc_errors=stats.bad_crc, resyncs=stats.truncated,
             drops={"garbage_bytes": stats.garbage_bytes, "unknown": stats.unknown},
             failsafe=self._failsafe if hb is not None else None,
@@ -214,7 +202,8 @@ class MavlinkLink:
             else (now_us - self._heartbeat_us) / 1e6,
             mode=None if hb is None else MODE_NAMES.get(hb.custom_mode, str(hb.custom_mode)),
             system_status=None if hb is None else _STATUS_NAMES.get(hb.system_status),
-            denied=self.denied, setpoints_sent=self.setpoints_sent, aims_sent=self.aims_sent,
+            denied=self.commands.denied, setpoints_sent=self.setpoints_sent,
+            aims_sent=self.aims_sent,
             packets_received=stats.packets, bad_crc=stats.bad_crc,
             unsigned_rejected=stats.unsigned, bad_signature=stats.bad_signature,
             replayed=stats.replayed, signed=self.signed, gimbal_pitch_deg=gimbal_pitch,
@@ -259,7 +248,7 @@ class MavlinkLink:
             self.listener.on_link_event(ServoOutputs(now_us, (
                 msg.servo1_raw, msg.servo2_raw, msg.servo3_raw, msg.servo4_raw)))
         elif kind == "COMMAND_ACK":
-            self._on_ack(msg)
+            self.commands.on_ack(msg)
         elif kind == "STATUSTEXT":
             self._last_text = msg.text
             self.listener.on_link_event(Notice(now_us, f"vehicle: {msg.text}",
@@ -316,15 +305,6 @@ class MavlinkLink:
         self._origin = VehicleOrigin(now_us, float(lat), float(lon), float(alt))
         self.listener.on_link_event(self._origin)
 
-    def _on_ack(self, ack) -> None:
-        pending = [key for key, p in self._pending.items() if p.command == ack.command]
-        if ack.result == _m.MAV_RESULT_IN_PROGRESS or not pending:
-            return
-        del self._pending[pending[0]]
-        self.acked += 1
-        if ack.result != _m.MAV_RESULT_ACCEPTED:
-            self.denied += 1
-
     # ------------------------------------------------------------------ outgoing
 
     def _pilot_command(self, command: str, now_us: int) -> None:
@@ -342,34 +322,15 @@ class MavlinkLink:
 
     def _command(self, command: int, params: tuple, now_us: int, *, key: int | None = None,
                  target: int = AUTOPILOT) -> None:
-        """Send a COMMAND_LONG unless the same one is waiting for its answer or went out
-        less than :data:`RETRY_US` ago (the pilot asks every cycle until it is done)."""
-        key = command if key is None else (command << 16) | key
-        last = self._last_sent_us.get(key)
-        if key in self._pending or last is not None and now_us - last < RETRY_US:
-            return
-        self._last_sent_us[key] = now_us
-        pending = _Pending(command, params, target, now_us)
-        self._pending[key] = pending
-        self._send_command(pending, now_us)
+        pending = self.commands.want(command, params, target, now_us, key=key)
+        if pending is not None:
+            self._send_command(pending, now_us)
 
-    def _send_command(self, pending: _Pending, now_us: int) -> None:
+    def _send_command(self, pending: PendingCommand, now_us: int) -> None:
+        tries = self.commands.sending(pending, now_us)
         self._put(self.codec.mav.command_long_encode(
-            VEHICLE_SYSTEM, pending.target, pending.command, pending.tries & 0xFF,
-            *pending.params), now_us)
-        pending.sent_us = now_us
-        pending.tries += 1
-        self.sent += 1
-
-    def _retry_commands(self, now_us: int) -> None:
-        for key, pending in list(self._pending.items()):
-            if now_us - pending.sent_us < RETRY_US:
-                continue
-            if pending.tries * RETRY_US >= ACK_TIMEOUT_US:
-                del self._pending[key]
-                self.lost_commands += 1
-            else:
-                self._send_command(pending, now_us)
+            VEHICLE_SYSTEM, pending.target, pending.command, tries & 0xFF, *pending.params),
+            now_us)
 
     def _aim_out(self, now_us: int) -> None:
         """The camera's aim as GIMBAL_MANAGER_SET_PITCHYAW (a set-point: no answer): a new aim
