@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 
 import pytest
 
@@ -34,20 +35,22 @@ GE_LOSS_BER = "ge:p_good=0.02,p_bad=0.9,good_ms=300,bad_ms=40,ber=2e-4"
 
 #: flight name -> (wire digest, figures digest): the first 16 hex digits of each SHA-256.
 #: The figures of the nRF24 flights were pinned again, wire digests untouched, when their result
-#: gained one field (``pwm_auth``: whether the motor commands were authenticated).
+#: gained one field (``pwm_auth``: whether the motor commands were authenticated), and every
+#: figures digest again, wire digests untouched, when the figures were first hashed rounded to
+#: :data:`FIGURE_DIGITS` (their unrounded last bits differ between AVX-512 and AVX2 machines).
 PINNED = {
-    "sim-ideal-hover": ('723ea093c1cb965e', 'd039ce80b72ad657'),
-    "sim-ideal-step-ascii": ('05a7fc1fe8b62bb1', '9724fce13d24c19d'),
-    "sim-nrf24-truth-hover": ('c5328bad00f46bdf', '4322ce29f99073b0'),
-    "sim-nrf24-kf-hover": ('1756e3c963698229', 'dfc8107db59bf183'),
-    "sim-nrf24-kthkf-ascii-250k": ('429a4db251cb1732', 'ccf7e48b6dd60c32'),
-    "sim-nrf24-loss-ber-garble": ('ac585d8920b767d5', '61dbe28d813cecee'),
-    "sim-nrf24-cut-link": ('fc7276c5d11962e5', '3cb984fef476b59a'),
-    "fly-nrf24-kf-keys": ('2dd05ece73241a43', '6b576589a60f8b50'),
-    "fly-ideal-keys": ('3e9ebe917a774884', 'd2f62555783bdcda'),
-    "fly-pixhawk-keys": ('f139cca649c4db2f', 'be00717d33db1325'),
-    "race-ideal": ('9fcd2745969f4f07', 'a957896c067bde5d'),
-    "race-nrf24": ('29d4fd90a5f111d7', '7e12317a2d637a5c'),
+    "sim-ideal-hover": ('723ea093c1cb965e', '8240921a80d0ca7d'),
+    "sim-ideal-step-ascii": ('05a7fc1fe8b62bb1', 'd632af94352047dc'),
+    "sim-nrf24-truth-hover": ('c5328bad00f46bdf', 'f7fae4d2ae2faeb4'),
+    "sim-nrf24-kf-hover": ('1756e3c963698229', 'd783acd41303c6fa'),
+    "sim-nrf24-kthkf-ascii-250k": ('429a4db251cb1732', '5c4c8c493a97ebf3'),
+    "sim-nrf24-loss-ber-garble": ('ac585d8920b767d5', 'a25eb59196e2dff9'),
+    "sim-nrf24-cut-link": ('fc7276c5d11962e5', 'c2596af52670abe0'),
+    "fly-nrf24-kf-keys": ('2dd05ece73241a43', '7e39e16624f6a00a'),
+    "fly-ideal-keys": ('3e9ebe917a774884', '70eed0d685ba0cee'),
+    "fly-pixhawk-keys": ('f139cca649c4db2f', 'bfddf4fa88bae28a'),
+    "race-ideal": ('9fcd2745969f4f07', '76f7a08389afa108'),
+    "race-nrf24": ('29d4fd90a5f111d7', 'a65ce5dbb503944c'),
 }
 
 
@@ -131,8 +134,28 @@ def tap_flight(link, vehicle, now_us) -> WireTap:
     return tap
 
 
+#: Significant digits of every float a figures digest hashes.  The figures are reductions over
+#: the flight (means, RMS, maxima) that numpy computes with the widest SIMD the CPU has, so an
+#: AVX-512 and an AVX2 machine round them differently in the last bit or two; ten digits are
+#: far above that and far below any change of the flight itself (whose wire bytes, hashed
+#: exactly, would change first).
+FIGURE_DIGITS = 10
+
+
+def _rounded(value):
+    """``value`` with every float (at any depth) rounded to :data:`FIGURE_DIGITS` significant
+    digits; NaN and infinities kept."""
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.{FIGURE_DIGITS}g}")
+    return value
+
+
 def figures_digest(result) -> str:
-    text = json.dumps(result, sort_keys=True, allow_nan=True, default=repr)
+    text = json.dumps(_rounded(result), sort_keys=True, allow_nan=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

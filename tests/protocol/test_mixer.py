@@ -38,7 +38,9 @@ def test_inverse_is_exact_inside_the_envelope(name):
     w = mixer.wrench(np.full(4, 0.5 * mixer.omega_sq_max) + np.array([1, -2, 3, -4]) * 1e3)
     omega_sq, saturated = mixer.allocate(w)
     assert not saturated
-    np.testing.assert_allclose(mixer.wrench(omega_sq), w, rtol=1e-9)
+    # a component that is zero comes back as a few ulps of the thrust, not as zero
+    np.testing.assert_allclose(mixer.wrench(omega_sq), w, rtol=1e-9,
+                               atol=1e-12 * float(np.max(np.abs(w))))
 
 
 wrenches = st.tuples(st.floats(-50, 200), st.floats(-20, 20), st.floats(-20, 20),

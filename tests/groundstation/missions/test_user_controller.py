@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from groundstation.missions import prepare_batch
+from groundstation.missions import prepare_batch, user_controller
 from groundstation.missions.montecarlo import run_batch
 from groundstation.missions.user_controller import load_user_controller
 from protocol.errors import ConfigError
@@ -21,7 +21,10 @@ def _race(module, trials=1):
     return run_batch(batch.specs)
 
 
-def test_the_example_races():
+def test_the_example_races(monkeypatch):
+    # the course's 5 ms per call is wall time, which a loaded machine's scheduler can take from
+    # any call; the limit's own behaviour is the slow module's test below
+    monkeypatch.setattr(user_controller, "CALL_LIMIT_S", 1.0)
     r = _race(EXAMPLE)[0]
     assert r["finished"] and r["gates_passed"] == 7, r["outcome"]
     assert r["controller_report"]["failed"] is None
