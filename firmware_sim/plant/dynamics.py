@@ -5,16 +5,15 @@ State (16): the 12 states of :mod:`protocol.state_vector` followed by the four a
 for a 16-element state, loops over floats beat numpy's per-call overhead by two orders of
 magnitude (FIELD-NOTES: numpy 8x real time, numba thousands).
 
-Parameter vector ``prm`` (float64), indices below; ``alloc`` (4, 4) maps rotor speeds squared to
+Parameter vector ``prm`` (float64), indices in :mod:`.layout`; ``alloc`` (4, 4) maps rotor speeds squared to
 the wrench; ``spin`` (4) is +1 where a rotor spins about body +z; ``ext`` (9) holds the external
 force (NED, N), external moment (FRD, N*m) and wind (NED, m/s).
 
-Every kernel is compiled eagerly, for the one signature the plant calls it with (C-contiguous
-float64 arrays), when this module is imported: from numba's cache in a few ms, or compiled on a
-cold cache.  A kernel compiled lazily at its first call would stall a real-time vehicle the first
-time that path runs (the accelerometer kernel runs only once the vehicle leaves the ground: a
-0.4 s compile there is a LINK LOST at every first take-off).  Explicit signatures also forbid a
-second, lazily compiled specialisation.
+Each kernel carries the one signature the plant calls it with (C-contiguous float64 arrays);
+:mod:`.kernels` compiles them all before any flight (ahead of time, or eagerly under the JIT).
+A kernel compiled lazily at its first call would stall a real-time vehicle the first time that
+path runs (the accelerometer kernel runs only once the vehicle leaves the ground: a 0.4 s
+compile there is a LINK LOST at every first take-off).
 """
 
 from __future__ import annotations
@@ -22,21 +21,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .layout import (  # noqa: F401 - the layout is this module's too
+    E_FORCE,
+    E_MOMENT,
+    E_WIND,
+    N_PLANT_STATES,
+    N_PRM,
+    P_G,
+    P_IXX,
+    P_IYY,
+    P_IZZ,
+    P_JR,
+    P_KD_QUAD,
+    P_KD_X,
+    P_KD_Y,
+    P_KD_Z,
+    P_MASS,
+    P_TAU,
+    P_WRENCH_MODE,
+)
+from .signed_kernel import kernel
 
-N_PLANT_STATES = 16
 
-# indices into prm
-P_MASS, P_IXX, P_IYY, P_IZZ, P_G = 0, 1, 2, 3, 4
-P_KD_X, P_KD_Y, P_KD_Z, P_KD_QUAD = 5, 6, 7, 8
-P_TAU, P_JR, P_WRENCH_MODE = 9, 10, 11
-N_PRM = 12
-
-# indices into ext
-E_FORCE, E_MOMENT, E_WIND = 0, 3, 6
-
-
-@njit("void(f8[::1], f8[:, ::1], f8[::1], f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[:, ::1], f8[::1], f8[::1])")
 def wrench_of(x, alloc, prm, out):
     """Body wrench [fz, tau_x, tau_y, tau_z] from the actuator states x[12:16]."""
     if prm[P_WRENCH_MODE] > 0.5:
@@ -51,7 +58,7 @@ def wrench_of(x, alloc, prm, out):
         out[i] = acc
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1])")
 def derivative(x, cmd, prm, alloc, spin, ext, dx):
     """dx/dt of the 16-state model for actuator command ``cmd`` (see module docstring)."""
     roll, pitch, yaw = x[0], x[1], x[2]
@@ -134,7 +141,7 @@ def derivative(x, cmd, prm, alloc, spin, ext, dx):
     dx[11] = r20 * u + r21 * v + r22 * w
 
 
-@njit("void(f8[::1], f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[::1])")
 def _touch_down(x, contact):
     """Rest on the ground: record the vertical speed at impact, level the body, keep yaw."""
     roll, pitch = x[0], x[1]
@@ -150,7 +157,7 @@ def _touch_down(x, contact):
         x[i] = 0.0
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8, i8, f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8, i8, f8[::1])")
 def rk4_steps(x, cmd, prm, alloc, spin, ext, dt_s, n_steps, contact):
     """Advance ``x`` in place by ``n_steps`` RK4 steps of ``dt_s`` with ground contact.
 
@@ -194,7 +201,7 @@ def rk4_steps(x, cmd, prm, alloc, spin, ext, dt_s, n_steps, contact):
             _touch_down(x, contact)
 
 
-@njit("void(f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1])")
 def specific_force_frd(x, prm, alloc, ext, out):
     """What an ideal accelerometer reads (FRD, m/s^2): non-gravitational force per unit mass."""
     wr = np.empty(4)

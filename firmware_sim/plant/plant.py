@@ -9,8 +9,8 @@ from protocol.frames import rot_body_to_ned
 from protocol.mixer import actuation_for, allocation_matrix
 from protocol.preset import VehicleParams
 
-from . import dynamics as dyn
-from . import power_kernels as pk
+from . import layout as lay
+from .kernels import KERNELS as kn
 from .power import PowerReading, PowerState
 from .rig import free_mask
 from .spikes import MotorSpikes
@@ -61,11 +61,11 @@ class Plant:
         self.step_us = int(step_us or params.rates.plant_step_us)
         self._dt_s = self.step_us / 1e6
         self.t_us = int(t0_us)
-        self.x = np.zeros(dyn.N_PLANT_STATES)
+        self.x = np.zeros(lay.N_PLANT_STATES)
         if state12 is not None:
             self.x[:12] = np.asarray(state12, dtype=float)
         self.cmd = np.zeros(4)
-        self.prm = np.zeros(dyn.N_PRM)
+        self.prm = np.zeros(lay.N_PRM)
         self._fill_params(params)
         if params.actuation == "rotors":
             self.alloc = allocation_matrix(params)
@@ -101,7 +101,7 @@ class Plant:
         if params.power is not None:
             self.power = PowerState(params.power, params.rotors.torque_coeff,
                                     params.motors.omega_max_rad_s * params.motors.gain)
-            self.prm[dyn.P_TAU] = 0.0     # the motors' own dynamics replace the lag
+            self.prm[lay.P_TAU] = 0.0     # the motors' own dynamics replace the lag
             self._pwr, self._soc_pts = self.power.pwr, self.power.soc_pts
             self._ocv_v, self._pst = self.power.ocv_v, self.power.pst
         else:
@@ -109,23 +109,23 @@ class Plant:
 
     def _fill_params(self, p: VehicleParams) -> None:
         prm = self.prm
-        prm[dyn.P_MASS] = p.mass_kg
-        prm[dyn.P_IXX], prm[dyn.P_IYY], prm[dyn.P_IZZ] = p.inertia_kg_m2
-        prm[dyn.P_G] = p.gravity_m_s2
-        prm[dyn.P_KD_X], prm[dyn.P_KD_Y], prm[dyn.P_KD_Z] = p.drag_linear_n_s_m
-        prm[dyn.P_KD_QUAD] = p.drag_quadratic_n_s2_m2
+        prm[lay.P_MASS] = p.mass_kg
+        prm[lay.P_IXX], prm[lay.P_IYY], prm[lay.P_IZZ] = p.inertia_kg_m2
+        prm[lay.P_G] = p.gravity_m_s2
+        prm[lay.P_KD_X], prm[lay.P_KD_Y], prm[lay.P_KD_Z] = p.drag_linear_n_s_m
+        prm[lay.P_KD_QUAD] = p.drag_quadratic_n_s2_m2
         if p.actuation == "rotors":
-            prm[dyn.P_TAU] = p.motors.time_constant_s
-            prm[dyn.P_JR] = p.rotors.rotor_inertia_kg_m2
-            prm[dyn.P_WRENCH_MODE] = 0.0
+            prm[lay.P_TAU] = p.motors.time_constant_s
+            prm[lay.P_JR] = p.rotors.rotor_inertia_kg_m2
+            prm[lay.P_WRENCH_MODE] = 0.0
         else:
-            prm[dyn.P_TAU] = p.wrench.time_constant_s
-            prm[dyn.P_WRENCH_MODE] = 1.0
+            prm[lay.P_TAU] = p.wrench.time_constant_s
+            prm[lay.P_WRENCH_MODE] = 1.0
 
     # -- inputs ---------------------------------------------------------------------------
     def hover_command(self) -> np.ndarray:
         """Actuator command that holds the current mass in level hover."""
-        weight = self.prm[dyn.P_MASS] * self.prm[dyn.P_G]
+        weight = self.prm[lay.P_MASS] * self.prm[lay.P_G]
         return self.actuation.command_from_wrench(np.array([weight, 0.0, 0.0, 0.0]))
 
     def set_command(self, command) -> None:
@@ -141,11 +141,11 @@ class Plant:
 
     def set_disturbance(self, force_ned_n=(0.0, 0.0, 0.0), moment_frd_nm=(0.0, 0.0, 0.0)) -> None:
         """A constant external force (NED, N) and moment (body FRD, N*m) from now on."""
-        self.ext[dyn.E_FORCE:dyn.E_FORCE + 3] = force_ned_n
-        self.ext[dyn.E_MOMENT:dyn.E_MOMENT + 3] = moment_frd_nm
+        self.ext[lay.E_FORCE:lay.E_FORCE + 3] = force_ned_n
+        self.ext[lay.E_MOMENT:lay.E_MOMENT + 3] = moment_frd_nm
 
     def set_wind(self, wind_ned_m_s=(0.0, 0.0, 0.0)) -> None:
-        self.ext[dyn.E_WIND:dyn.E_WIND + 3] = wind_ned_m_s
+        self.ext[lay.E_WIND:lay.E_WIND + 3] = wind_ned_m_s
 
     def schedule_payload(self, t_us: int, delta_mass_kg: float) -> None:
         """Change the mass by ``delta_mass_kg`` at ``t_us`` (picked up or dropped payload)."""
@@ -165,18 +165,18 @@ class Plant:
         while self._payloads and self._payloads[0][0] <= t_us:
             t_change, dm = self._payloads.pop(0)
             self._integrate_to(t_change)
-            self.prm[dyn.P_MASS] = max(1e-6, self.prm[dyn.P_MASS] + dm)
+            self.prm[lay.P_MASS] = max(1e-6, self.prm[lay.P_MASS] + dm)
         self._integrate_to(t_us)
 
     def _integrate_to(self, t_us: int) -> None:
         n = (int(t_us) - self.t_us) // self.step_us
         if n > 0:
             if self._extended:
-                pk.rk4_steps_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                kn.rk4_steps_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
                                      self._pwr, self._soc_pts, self._ocv_v, self._spike_a,
                                      self._free, self._dt_s, n, self.contact, self._pst)
             else:
-                dyn.rk4_steps(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                kn.rk4_steps(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
                               self._dt_s, n, self.contact)
             self.t_us += n * self.step_us
 
@@ -208,37 +208,37 @@ class Plant:
 
     @property
     def mass_kg(self) -> float:
-        return float(self.prm[dyn.P_MASS])
+        return float(self.prm[lay.P_MASS])
 
     def wrench(self) -> np.ndarray:
         out = np.empty(4)
-        dyn.wrench_of(self.x, self.alloc, self.prm, out)
+        kn.wrench_of(self.x, self.alloc, self.prm, out)
         return out
 
     def derivative(self) -> np.ndarray:
         """dx/dt of the 16 states now (the ground reaction is not included)."""
-        out = np.empty(dyn.N_PLANT_STATES)
+        out = np.empty(lay.N_PLANT_STATES)
         if self._extended:
             e_v = (0.0 if self.power is None else
-                   pk.open_circuit_v(self._soc_pts, self._ocv_v, self.power.soc))
-            pk.derivative_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
+                   kn.open_circuit_v(self._soc_pts, self._ocv_v, self.power.soc))
+            kn.derivative_powered(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext,
                                   self._pwr, e_v, self._spike_a, self._free, out,
-                                  np.zeros(pk.N_CUR))
+                                  np.zeros(lay.N_CUR))
         else:
-            dyn.derivative(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext, out)
+            kn.derivative(self.x, self.cmd, self.prm, self.alloc, self.spin, self.ext, out)
         return out
 
     def truth(self) -> RigidBodyTruth:
         """The true state at the plant's current step, for sensors and metrics."""
         x = self.x
         rot = rot_body_to_ned(x[0], x[1], x[2])
-        g = self.prm[dyn.P_G]
+        g = self.prm[lay.P_G]
         if self.on_ground or self._held_in_place:
             accel = np.zeros(3)
             f_spec = rot.T @ np.array([0.0, 0.0, -g])  # the ground (or the rig) holds it
         else:
             f_spec = np.empty(3)
-            dyn.specific_force_frd(x, self.prm, self.alloc, self.ext, f_spec)
+            kn.specific_force_frd(x, self.prm, self.alloc, self.ext, f_spec)
             accel = rot @ f_spec + np.array([0.0, 0.0, g])
         return RigidBodyTruth(
             t_us=self.t_us, euler_rad=x[0:3].copy(), rates_frd_rad_s=x[3:6].copy(),

@@ -11,7 +11,7 @@ Within one step the pack's open-circuit voltage is held at the value for the sta
 at the step's start (the charge moves by parts per million per step); the charge and energy
 drawn are integrated with the RK4 weights of the currents at the four stages.
 
-Parameter vector ``pwr`` (float64), indices ``W_*``; state vector ``pst`` (in/out, float64),
+Parameter vector ``pwr`` (float64), indices ``W_*`` of :mod:`.layout`; state vector ``pst`` (in/out, float64),
 indices ``S_*``; ``spike`` (4) is an extra current in each motor, A (a faulty ESC); ``free``
 (12) is 1 for the states the rig leaves free, 0 for the ones it holds.
 """
@@ -21,26 +21,42 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
 from . import dynamics as dyn
+from .layout import (  # noqa: F401 - the layout is this module's too
+    C_BUS_A,
+    C_BUS_V,
+    C_DUTY,
+    C_MOTOR_A,
+    N_CUR,
+    N_PST,
+    N_PWR,
+    S_BUS_A,
+    S_BUS_V,
+    S_CHARGE_C,
+    S_ENERGY_J,
+    S_MAX_BUS_A,
+    S_MAX_MOTOR_A,
+    S_MAX_MOTOR_V,
+    S_MIN_BUS_V,
+    S_MOTOR_A,
+    S_MOTOR_V,
+    S_PEAK_POWER_W,
+    S_POWER_W,
+    W_CAP_C,
+    W_DRAG,
+    W_I0,
+    W_I0_RAMP,
+    W_KE,
+    W_KT,
+    W_POWERED,
+    W_RM,
+    W_RPACK,
+    W_TOP,
+)
+from .signed_kernel import kernel
 
-# indices into pwr
-W_POWERED, W_KE, W_KT, W_RM, W_I0, W_I0_RAMP, W_TOP, W_RPACK, W_CAP_C, W_DRAG = range(10)
-N_PWR = 10
 
-# indices into pst
-S_CHARGE_C, S_ENERGY_J, S_BUS_V, S_BUS_A, S_POWER_W = 0, 1, 2, 3, 4
-S_MAX_BUS_A, S_MAX_MOTOR_A, S_MAX_MOTOR_V, S_PEAK_POWER_W, S_MIN_BUS_V = 5, 6, 7, 8, 9
-S_MOTOR_A, S_MOTOR_V = 10, 14          # four each
-N_PST = 18
-
-# layout of the scratch vector ``cur`` of :func:`bus`: motor currents, duties, bus V and A
-C_MOTOR_A, C_DUTY, C_BUS_V, C_BUS_A = 0, 4, 8, 9
-N_CUR = 10
-
-
-@njit("f8(f8[::1], f8[::1], f8)", cache=True)
+@kernel("f8(f8[::1], f8[::1], f8)")
 def open_circuit_v(soc_pts, ocv_v, soc):
     """The pack's open-circuit voltage at ``soc`` (linear between points, clamped), V."""
     if soc <= soc_pts[0]:
@@ -53,7 +69,7 @@ def open_circuit_v(soc_pts, ocv_v, soc):
     return ocv_v[n - 1]
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1])", cache=True, inline="always")
+@kernel("void(f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1])", inline="always")
 def bus(x, cmd, pwr, e_v, spike, cur):
     """Solve the pack and the four motors for their currents at rotor speeds ``x[12:16]``.
 
@@ -85,8 +101,8 @@ def bus(x, cmd, pwr, e_v, spike, cur):
     cur[C_BUS_A] = total
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], "
-      "f8[::1], f8[::1], f8[::1])", cache=True, inline="always")
+@kernel("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], "
+      "f8[::1], f8[::1], f8[::1])", inline="always")
 def derivative_powered(x, cmd, prm, alloc, spin, ext, pwr, e_v, spike, free, dx, cur):
     """dx/dt with the power train driving the rotors and the rig's locked states held.
 
@@ -114,7 +130,7 @@ def derivative_powered(x, cmd, prm, alloc, spin, ext, pwr, e_v, spike, free, dx,
         dx[i] *= free[i]
 
 
-@njit("void(f8[::1], f8[::1])", cache=True, inline="always")
+@kernel("void(f8[::1], f8[::1])", inline="always")
 def _record(cur, pst):
     v, a = cur[C_BUS_V], cur[C_BUS_A]
     pst[S_BUS_V] = v
@@ -132,8 +148,8 @@ def _record(cur, pst):
         pst[S_MAX_MOTOR_V] = max(pst[S_MAX_MOTOR_V], vm)
 
 
-@njit("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[::1], "
-      "f8[::1], f8[::1], f8[::1], f8, i8, f8[::1], f8[::1])", cache=True)
+@kernel("void(f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[::1], "
+      "f8[::1], f8[::1], f8[::1], f8, i8, f8[::1], f8[::1])")
 def rk4_steps_powered(x, cmd, prm, alloc, spin, ext, pwr, soc_pts, ocv_v, spike, free, dt_s,
                       n_steps, contact, pst):
     """Advance ``x`` by ``n_steps`` RK4 steps of ``dt_s`` (see :func:`.dynamics.rk4_steps`
