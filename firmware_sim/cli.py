@@ -29,6 +29,7 @@ import signal
 import sys
 from pathlib import Path
 
+from protocol.blas_threads import one_blas_thread
 from protocol.cli import (
     OneLineParser,
     UsageError,
@@ -233,6 +234,7 @@ def _stopped_before_start() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    one_blas_thread()     # a real-time vehicle shares two cores with the ground station
     # until the run loop installs its own handlers, SIGTERM/SIGHUP end startup quietly
     for signum in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(signum, _interrupt)

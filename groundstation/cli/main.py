@@ -13,6 +13,7 @@ import importlib
 import os
 import sys
 
+from protocol.blas_threads import one_blas_thread
 from protocol.cli import EXIT_USAGE, OneLineParser, UsageError, run_cli
 
 #: Subcommand modules, in the order ``--help`` lists them.
@@ -54,6 +55,7 @@ def _silence_stdout() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    one_blas_thread()     # before scipy loads its own OpenBLAS, and for every child process
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["fly", *argv]

@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 
+from protocol.blas_threads import one_blas_thread
 from protocol.errors import ConfigError
 
 from .trial import TrialSpec, run_trial
@@ -98,45 +99,11 @@ def failed_trial(spec: TrialSpec, exc: Exception) -> dict:
 def process_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` processes; forked where the platform can (the workers inherit
     the imported modules and what this process has planned and designed already), each with
-    one BLAS thread (:func:`one_blas_thread`)."""
+    one BLAS thread (:func:`protocol.blas_threads.one_blas_thread`)."""
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else None)
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=one_blas_thread)
-
-
-def one_blas_thread() -> int:
-    """Limit every OpenBLAS loaded in this process to one thread; how many were found.
-
-    A trial's linear algebra is on 12 x 12 matrices, where OpenBLAS's threads only cost: after
-    each call they spin, waiting for more work, on the core the pool's other worker needs
-    (measured: a worker used 1.7 cores for 1 core's work).  The environment variable
-    (``OPENBLAS_NUM_THREADS``) is read only when the library loads, which a forked worker has
-    long done, so this asks each library directly (what threadpoolctl does), by the symbol the
-    NumPy and SciPy wheels' OpenBLAS builds export.  Elsewhere it does nothing.
-    """
-    import ctypes
-    import re
-
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as fh:
-            paths = set(re.findall(r"(/\S*openblas\S*\.so[.\d]*)", fh.read()))
-    except OSError:
-        return 0
-    found = 0
-    for path in sorted(paths):
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for symbol in ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
-                       "scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_"):
-            setter = getattr(lib, symbol, None)
-            if setter is not None:
-                setter(1)
-                found += 1
-                break
-    return found
 
 
 @contextlib.contextmanager
@@ -179,6 +146,7 @@ def _dask_executor(address: str) -> Iterator[Executor]:
                           f"{SCHEDULER_TIMEOUT_S:g} s ({exc.__class__.__name__})",
                           key="--scheduler") from None
     try:
+        client.run(one_blas_thread)        # the workers imported numpy long before this
         yield client.get_executor(pure=False)
     finally:
         client.close()

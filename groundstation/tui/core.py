@@ -25,6 +25,7 @@ import signal
 import socket
 import sys
 
+from protocol.blas_threads import one_blas_thread
 from protocol.errors import QuadstackError
 
 from ..events import CycleAnswered, FlightEvent
@@ -141,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m groundstation.tui.core FD``: the screen passes its socket's fd; the first
     message on it is the :class:`~groundstation.flight.FlightSpec`."""
     argv = sys.argv[1:] if argv is None else argv
+    one_blas_thread()     # the screen's process and quadsim need the other core
     # the terminal's signals are the screen's to relay
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGHUP, signal.SIG_IGN)

@@ -6,9 +6,10 @@ import io
 from concurrent.futures import ThreadPoolExecutor
 
 from groundstation.missions import prepare_batch
-from groundstation.missions.montecarlo import ProgressBar, one_blas_thread, run_batch
+from groundstation.missions.montecarlo import ProgressBar, run_batch
 from groundstation.missions.results import without_timing
 from groundstation.missions.trial import trial_specs
+from protocol.blas_threads import one_blas_thread
 
 
 def test_any_executor_gives_the_same_results_in_trial_order():
