@@ -1,4 +1,4 @@
-"""The first flight after an install: a fresh quadsim compiling its plant on an empty numba cache.
+"""The first flight after an install: a fresh quadsim building its plant kernels in an empty cache.
 
 The compile belongs to start-up, however long it takes; the flight after it must be as clean as
 any other.  Through the TUI (the real core and quadsim processes, driven by Pilot): take off,
@@ -73,8 +73,8 @@ def test_a_cold_numba_cache_stalls_start_up_not_the_flight(tmp_path, monkeypatch
         events = backend.snapshot().events
     finally:
         backend.close("test over")
-    # the premise: quadsim compiled its kernels into the empty cache
-    assert any(cache.rglob("*.nbi")), "quadsim did not compile into the fresh cache"
+    # the premise: quadsim built its kernels into the empty cache
+    assert any(cache.glob("plant_kernels_*")), "quadsim did not build into the fresh cache"
     result = backend.result
     assert backend.error is None and result["end_reason"] == "Ctrl+C"
     assert Mode.HOVER in modes and Mode.LINK_LOST not in modes
