@@ -5,9 +5,9 @@ State (16): the 12 states of :mod:`protocol.state_vector` followed by the four a
 for a 16-element state, loops over floats beat numpy's per-call overhead by two orders of
 magnitude (FIELD-NOTES: numpy 8x real time, numba thousands).
 
-Parameter vector ``prm`` (float64), indices in :mod:`.layout`; ``alloc`` (4, 4) maps rotor speeds squared to
-the wrench; ``spin`` (4) is +1 where a rotor spins about body +z; ``ext`` (9) holds the external
-force (NED, N), external moment (FRD, N*m) and wind (NED, m/s).
+Parameter vector ``prm`` (float64), indices in :mod:`.layout`; ``alloc`` (4, 4) maps rotor
+speeds squared to the wrench; ``spin`` (4) is +1 where a rotor spins about body +z; ``ext`` (9)
+holds the external force (NED, N), external moment (FRD, N*m) and wind (NED, m/s).
 
 Each kernel carries the one signature the plant calls it with (C-contiguous float64 arrays);
 :mod:`.kernels` compiles them all before any flight (ahead of time, or eagerly under the JIT).
@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from .layout import (  # noqa: F401 - the layout is this module's too
     E_FORCE,
     E_MOMENT,

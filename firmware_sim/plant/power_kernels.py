@@ -11,9 +11,9 @@ Within one step the pack's open-circuit voltage is held at the value for the sta
 at the step's start (the charge moves by parts per million per step); the charge and energy
 drawn are integrated with the RK4 weights of the currents at the four stages.
 
-Parameter vector ``pwr`` (float64), indices ``W_*`` of :mod:`.layout`; state vector ``pst`` (in/out, float64),
-indices ``S_*``; ``spike`` (4) is an extra current in each motor, A (a faulty ESC); ``free``
-(12) is 1 for the states the rig leaves free, 0 for the ones it holds.
+Parameter vector ``pwr`` (float64), indices ``W_*`` of :mod:`.layout`; state vector ``pst``
+(in/out, float64), indices ``S_*``; ``spike`` (4) is an extra current in each motor, A (a
+faulty ESC); ``free`` (12) is 1 for the states the rig leaves free, 0 for the ones it holds.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from . import dynamics as dyn
 from .layout import (  # noqa: F401 - the layout is this module's too
     C_BUS_A,
