@@ -15,20 +15,22 @@ from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ, EstimatorS
 from firmware_sim.mcu.ground import GroundConfig, GroundMcu
 from firmware_sim.mcu.state_source import TruthStateSource
 from firmware_sim.plant import Plant
-from firmware_sim.plant.spikes import MotorSpikes, SpikeSpec
+from firmware_sim.plant.spikes import SpikeSpec
 from firmware_sim.radio import Air, Nrf24Chip, RadioConfig
 from firmware_sim.scheduler import Scheduler, s_to_us
 from firmware_sim.serial_line import SerialLine
+from firmware_sim.vehicle_options import (  # noqa: F401 - this vehicle's, re-exported
+    ESTIMATORS,
+    N_STREAMS,
+    STREAM_AIR,
+    STREAM_SENSORS,
+    STREAM_SERIAL,
+    STREAM_SPIKES,
+    spike_train,
+)
 from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 
-#: ``SeedSequence(seed).spawn(N_STREAMS)`` children, by role (append new roles at the end so
-#: existing streams keep their numbers)
-STREAM_AIR, STREAM_SERIAL, STREAM_SENSORS, STREAM_SPIKES = 0, 1, 2, 3
-N_STREAMS = 4
-
-#: What the drone reports: the plant's truth (tests), our Kalman filter, or the thesis's.
-ESTIMATORS = ("truth", "kf", "kth-kf")
 _KF_DESIGNS = {"kf": zoh_design, "kth-kf": thesis_design}
 
 
@@ -172,10 +174,3 @@ class ArduinoVehicle:
             out["estimator"] = self.state_source.stats()
         return out
 
-
-def spike_train(spec: SpikeSpec | None, params: VehicleParams,
-                seed: np.random.SeedSequence) -> MotorSpikes | None:
-    """The spike train of ``spec`` on the plant's step grid, from its own stream."""
-    if spec is None:
-        return None
-    return MotorSpikes(spec, np.random.default_rng(seed), params.rates.plant_step_us)

@@ -18,7 +18,7 @@ import numpy as np
 from firmware_sim.plant import Plant
 from firmware_sim.plant.spikes import SpikeSpec
 from firmware_sim.scheduler import Scheduler, Signal, WallPacer, s_to_us
-from firmware_sim.vehicle import N_STREAMS, STREAM_SPIKES, ArduinoVehicle, spike_train
+from firmware_sim.vehicle_options import N_STREAMS, STREAM_SPIKES, spike_train
 from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 from protocol.pwm_key import read_pwm_key
@@ -109,9 +109,11 @@ class LockstepClock:
 
 
 def build_vehicle(scheduler: Scheduler, params: VehicleParams, fmt: WireFormat,
-                  sim: SimVehicle, *, auth_key: bytes | None = None) -> ArduinoVehicle:
+                  sim: SimVehicle, *, auth_key: bytes | None = None):
     """The embedded Arduino vehicle with the flight's options (one place to change them);
     ``auth_key``: the drone accepts only commands signed with it."""
+    from firmware_sim.vehicle import ArduinoVehicle  # its radio and MCUs: nRF24 flights only
+
     extra = {} if sim.rate_cutoff_hz is None else {"rate_cutoff_hz": sim.rate_cutoff_hz}
     return ArduinoVehicle(scheduler, params, fmt=fmt, data_rate=sim.data_rate, loss=sim.loss,
                           seed=sim.seed, failsafe_timeout_s=sim.failsafe_timeout_s,

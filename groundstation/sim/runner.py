@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ
-from firmware_sim.vehicle import ESTIMATORS
+from firmware_sim.vehicle_options import ESTIMATORS
 from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 
@@ -51,10 +50,19 @@ class SimOptions:
     serial_garble: float = 0.0
     latency_comp: bool = True
     estimator: str = "truth"
-    rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ
+    rate_cutoff_hz: float | None = None       # None: the drone's own default
     rig: str | None = None
     spikes: str | None = None
     pwm_key: Path | None = None
+
+    def rate_cutoff(self) -> float:
+        """The drone's rate-filter cut-off, Hz: the one asked for, else the drone's default."""
+        if self.rate_cutoff_hz is not None:
+            return self.rate_cutoff_hz
+        # the vehicle's estimator modules, loaded only by a flight that runs them
+        from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ
+
+        return DEFAULT_RATE_CUTOFF_HZ
 
     def __post_init__(self):
         if self.estimator not in ESTIMATORS:
@@ -165,7 +173,7 @@ def run_scenario(params: VehicleParams, options: SimOptions) -> dict:
         "scenario": scenario.name,
         "controller": options.controller,
         "estimator": options.estimator,
-        **({"rate_cutoff_hz": options.rate_cutoff_hz} if options.estimator != "truth" else {}),
+        **({"rate_cutoff_hz": options.rate_cutoff()} if options.estimator != "truth" else {}),
         "seed": options.seed,
         "duration_s": scenario.duration_s,
     }
