@@ -67,8 +67,14 @@ def run_driver(tree: Path, measurement: str, timeout_s: float = 1800.0, **args) 
 def startup_s(tree: Path, argv: tuple[str, ...] = ("sim", "hover", "--duration", "0.1"),
               repeats: int = 5) -> float:
     """The shortest wall time of ``quadgs ARGV`` from ``tree`` (after one warm-up run that
-    fills the caches: bytecode, numba kernels)."""
+    fills the caches: bytecode, the plant's kernels).
+
+    Bytecode is written even where ``PYTHONDONTWRITEBYTECODE`` is set (as on the machines these
+    sessions run on): an installed or used checkout has it, and without it every run would
+    compile each of the ~90 source files of ours it imports, both trees alike.
+    """
     env = dict(os.environ, PYTHONPATH=str(tree))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     cmd = [sys.executable, "-m", "groundstation.cli.main", *argv]
     best = float("inf")
     for i in range(repeats + 1):
