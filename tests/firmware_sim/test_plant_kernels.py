@@ -1,6 +1,8 @@
 """The plant's compiled kernels: all compiled before a flight, never lazily in flight, and the
 ahead-of-time build gives the JIT's results bit for bit."""
 
+import shutil
+
 import numpy as np
 import pytest
 from numba.core.registry import CPUDispatcher
@@ -22,8 +24,10 @@ def test_every_kernel_of_the_module_is_found():
                                            "rk4_steps_powered")} <= set(DEFINED)
 
 
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
+                    reason="no C compiler: the plant runs under the JIT")
 def test_the_plant_runs_the_ahead_of_time_build_here():
-    # this machine has a C compiler: the JIT is only the fallback
+    # with a C compiler the JIT is only the fallback
     assert KERNELS.__name__ == kernels.extension_name()
     assert all(hasattr(KERNELS, name) for names in EXPORTED.values() for name in names)
 
