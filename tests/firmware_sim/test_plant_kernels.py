@@ -88,3 +88,28 @@ def test_the_ahead_of_time_power_train_gives_the_jit_bits():
                             1e-3, 3000, contact, pst)
         outs.append(x.tobytes() + contact.tobytes() + pst.tobytes())
     assert outs[0] == outs[1]
+
+
+def test_without_the_build_the_plant_runs_the_jit(monkeypatch):
+    def no_compiler():
+        raise RuntimeError("no C compiler to build the plant's kernels")
+
+    monkeypatch.setattr(kernels, "aot_kernels", no_compiler)
+    fallback = kernels.load_kernels()
+    assert fallback is jit_kernels()
+    assert isinstance(fallback.rk4_steps, CPUDispatcher)
+
+
+def test_the_build_is_named_by_its_sources(tmp_path, monkeypatch):
+    name = kernels.extension_name()
+    assert name.startswith("plant_kernels_") and name == kernels.extension_name()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert kernels.cache_dir() == tmp_path
+    # an edited kernel source names another extension (a stale build is never loaded)
+    edited = tmp_path / "plant"
+    edited.mkdir()
+    for source in kernels.SOURCES:
+        (edited / source).write_bytes((kernels._HERE / source).read_bytes())
+    (edited / "dynamics.py").write_text((edited / "dynamics.py").read_text() + "\n# edit\n")
+    monkeypatch.setattr(kernels, "_HERE", edited)
+    assert kernels.extension_name() != name
