@@ -81,7 +81,7 @@ class Signal:
             self._sched._resume_soon(proc)
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Handle:
     """A scheduled callback; ``cancel()`` stops it (a periodic one stops repeating)."""
 
@@ -94,7 +94,7 @@ class Handle:
         self.cancelled = True
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Task(Handle):
     """A periodic callback ``fn(now_us)``."""
 
@@ -105,7 +105,7 @@ class Task(Handle):
     late_us_max: int = 0
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Process(Handle):
     """A generator that yields microseconds to block for, or a :class:`Signal` to wait on."""
 
@@ -113,6 +113,10 @@ class Process(Handle):
     priority: int = 0
     finished: bool = False
     result: object = None
+
+
+#: The handle shared by every :meth:`Scheduler.call_at` event (none of them is cancelled).
+_UNCANCELLED_NO_WORLD = Handle(name="call_at", world=False)
 
 
 @dataclass
@@ -200,6 +204,13 @@ class Scheduler:
         self._push(max(int(t_us), self.now_us()), priority, (handle, fn))
         return handle
 
+    def call_at(self, t_us: int, fn: Callable[[int], object], *, priority: int = 0) -> None:
+        """Call ``fn(now_us)`` once at ``t_us`` (not before now), for code that never cancels
+        it and never looks at a world: no handle is made."""
+        self._seq += 1
+        heapq.heappush(self._queue, (max(t_us, self.clock._now_us), priority, self._seq,
+                                     (_UNCANCELLED_NO_WORLD, fn)))
+
     def after(self, delay_us: int, fn: Callable[[int], object], *, priority: int = 0,
               name: str = "", world: bool = True) -> Handle:
         """Call ``fn(now_us)`` once, ``delay_us`` from now."""
@@ -239,22 +250,16 @@ class Scheduler:
         stats = self.stats
         if pacer is not None:
             pacer.start(clock._now_us)
-        heappop, dispatch = heapq.heappop, self._dispatch
+        heappop, heappush = heapq.heappop, heapq.heappush
+        # the per-event path, dispatch inlined: a call per event costs as much as the heap
         while queue and queue[0][0] <= t_end_us and not self._stopped:
             t_us, _prio, _seq, item = heappop(queue)
-            handle = item[0] if type(item) is tuple else item
+            kind = type(item)
+            handle = item[0] if kind is tuple else item
             if handle.cancelled:
                 continue
             if pacer is not None:
-                late = pacer.wait_until(t_us)
-                if late > LATE_THRESHOLD_US:  # below this it is the sleep's own granularity
-                    stats.late_events += 1
-                    if late > stats.late_us_max:
-                        stats.late_us_max = late
-                        stats.late_max_at_us = t_us
-                    stats.late_histogram[bisect_left(LATE_BIN_EDGES_US, late)] += 1
-                else:
-                    stats.late_histogram[0] += 1
+                self._pace(pacer, t_us)
             if t_us > clock._now_us:
                 clock._now_us = t_us
             if handle.world and self._world_us < t_us:
@@ -262,7 +267,26 @@ class Scheduler:
                     world.advance_to(t_us)
                 self._world_us = t_us
             stats.events += 1
-            dispatch(t_us, item)
+            if kind is Process:
+                try:
+                    wait = next(item.gen)
+                except StopIteration as stop:
+                    item.finished = True
+                    item.result = stop.value
+                    continue
+                if type(wait) is int and wait >= 0:
+                    self._seq += 1
+                    heappush(queue, (clock._now_us + wait, item.priority, self._seq, item))
+                else:
+                    self._block(item, wait)
+            elif kind is Task:
+                item.runs += 1
+                item.fn(t_us)
+                if not item.cancelled:
+                    self._seq += 1
+                    heappush(queue, (t_us + item.period_us, item.priority, self._seq, item))
+            else:
+                item[1](t_us)
         if not self._stopped and t_end_us > clock._now_us:
             if pacer is not None:
                 pacer.wait_until(t_end_us)
@@ -281,37 +305,27 @@ class Scheduler:
         self._seq += 1
         heapq.heappush(self._queue, (self.clock._now_us, proc.priority, self._seq, proc))
 
-    def _dispatch(self, t_us: int, item: object) -> None:
-        # the per-event path: the pushes are inlined (a call each costs as much as the push)
-        kind = type(item)
-        if kind is Process:
-            try:
-                wait = next(item.gen)
-            except StopIteration as stop:
-                item.finished = True
-                item.result = stop.value
-                return
-            if type(wait) is int and wait >= 0:
-                self._seq += 1
-                heapq.heappush(self._queue,
-                               (self.clock._now_us + wait, item.priority, self._seq, item))
-            elif isinstance(wait, Signal):
-                wait._waiters.append(item)
-            else:
-                delay = int(wait)
-                if delay < 0:
-                    raise ValueError(f"process {item.name!r} yielded a negative delay "
-                                     f"{delay} µs")
-                self._push(self.clock._now_us + delay, item.priority, item)
-        elif kind is Task:
-            item.runs += 1
-            item.fn(t_us)
-            if not item.cancelled:
-                self._seq += 1
-                heapq.heappush(self._queue,
-                               (t_us + item.period_us, item.priority, self._seq, item))
+    def _pace(self, pacer: WallPacer, t_us: int) -> None:
+        stats = self.stats
+        late = pacer.wait_until(t_us)
+        if late > LATE_THRESHOLD_US:  # below this it is the sleep's own granularity
+            stats.late_events += 1
+            if late > stats.late_us_max:
+                stats.late_us_max = late
+                stats.late_max_at_us = t_us
+            stats.late_histogram[bisect_left(LATE_BIN_EDGES_US, late)] += 1
         else:
-            item[1](t_us)
+            stats.late_histogram[0] += 1
+
+    def _block(self, proc: Process, wait: object) -> None:
+        """What a process yielded, other than a plain non-negative int of µs."""
+        if isinstance(wait, Signal):
+            wait._waiters.append(proc)
+            return
+        delay = int(wait)
+        if delay < 0:
+            raise ValueError(f"process {proc.name!r} yielded a negative delay {delay} µs")
+        self._push(self.clock._now_us + delay, proc.priority, proc)
 
 
 class WallPacer:

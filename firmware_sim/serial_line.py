@@ -61,14 +61,16 @@ class _Direction:
         return max(0, math.ceil(left - 1e-9) - 1)
 
     def send(self, data: bytes, now_us: int) -> None:
-        bt = self._line.byte_time_us
-        data = self._corrupt(data)
+        line = self._line
+        bt = line.byte_time_us
+        if line.byte_error_rate:
+            data = self._corrupt(data)
         start = max(float(now_us), self.free_at_us)
         self._chunks.append((start + bt, data))
         self.free_at_us = start + bt * len(data)
         self.bytes += len(data)
-        self._line._sched.at(math.ceil(self.free_at_us - 1e-9), self._landed,
-                             priority=NOTIFY_PRIORITY, name="serial-arrival", world=False)
+        line._sched.call_at(math.ceil(self.free_at_us - 1e-9), self._landed,
+                            priority=NOTIFY_PRIORITY)
 
     def _corrupt(self, data: bytes) -> bytes:
         p = self._line.byte_error_rate
@@ -92,7 +94,7 @@ class _Direction:
             n = min(len(data), math.floor((now_us - first_us) / bt + 1e-9) + 1)
             if n <= 0:
                 return
-            self._receiver._land(data[:n])
+            self._receiver._land(data if n >= len(data) else data[:n])
             if n < len(data):
                 chunks[0] = (first_us + n * bt, data[n:])
                 return
@@ -140,7 +142,10 @@ class SerialEndpoint:
 
     def read_available(self) -> bytes:
         """Every byte that has landed and not been read yet."""
-        self._in.deliver(self._line._sched.now_us())
+        if self._in._chunks:
+            self._in.deliver(self._line._sched.clock._now_us)
+        if not self._rx:
+            return b""              # the usual answer to a poll: no copy, no new buffer
         data, self._rx = bytes(self._rx), bytearray()
         return data
 

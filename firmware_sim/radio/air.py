@@ -156,11 +156,18 @@ class Air:
             ack_payload = self.intruder.answer(heard, ack_payload, t_end_us)
         if ack_payload is None:
             return None
-        ack = EsbPacket(address=packet.address, pid=packet.pid, no_ack=False,
-                        payload=ack_payload)
         t_ack_start = t_end_us + T_STBY2A_US
         t_ack_end = t_ack_start + receiver.timing.airtime[len(ack_payload)]
-        back = self.deliver_frame(ack, t_ack_start, t_ack_end, receiver.config.crc_bytes,
+        rx_crc_bytes = receiver.config.crc_bytes
+        if not self.loss.ber and rx_crc_bytes == cfg.crc_bytes:
+            # no bit can flip: the ACK arrives as sent or not at all, so no packet is built
+            # (the draws are deliver_frame's, in its order)
+            if not self.link_up(t_ack_start, t_ack_end) or self.loss.frame_lost(t_ack_start):
+                return None
+            return ack_payload, t_ack_end
+        ack = EsbPacket(address=packet.address, pid=packet.pid, no_ack=False,
+                        payload=ack_payload)
+        back = self.deliver_frame(ack, t_ack_start, t_ack_end, rx_crc_bytes,
                                   cfg.crc_bytes, cfg.address_width)
         if back is None:
             return None

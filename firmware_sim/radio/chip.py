@@ -277,43 +277,42 @@ class Nrf24Chip:
         if self._writing:
             raise RadioUsageError(f"{self.name}: write() while another write() is blocking")
         self._writing = True
+        # one generator, not a wrapper around another: every resumption of the MCU's loop
+        # passes through each level of ``yield from``
         try:
-            return (yield from self._write(payload))
+            data = bytes(payload[:MAX_PAYLOAD_LEN]) or b"\x00"
+            sched, t, stats = self._sched, self.timing, self.stats
+            stats.sent += 1
+            if self._tx.push(TxEntry(None, data)):
+                self._pid = (self._pid + 1) & 0b11
+            else:
+                stats.tx_fifo_full += 1
+            packet = EsbPacket(address=self._tx_on_air, pid=self._pid, no_ack=False,
+                               payload=self._tx.head().payload)
+            crc = esb_crc(packet.address, packet.pcf(), packet.payload, self.config.crc_bytes)
+            airtime = t.airtime[len(packet.payload)]
+            t_end = sched.now_us() + t.spi[1 + len(data)] + T_STBY2A_US + airtime
+            for attempt in range(self.config.retry_count + 1):
+                if attempt:
+                    stats.retransmits += 1
+                    t_end += t.retry_gap + airtime
+                yield max(0, round(t_end) - sched.now_us())
+                ack = self._air.transmit(self, packet, crc, t_end)
+                if ack is not None and self._ack_usable(ack, t_end):
+                    yield max(0, round(ack[1] + t.irq + t.spi[2]) - sched.now_us())
+                    if ack[0]:
+                        self._rx.push(0, ack[0])
+                        self._rx_ready()
+                    self._tx.pop_head()
+                    stats.acked += 1
+                    return True
+            yield max(0, round(t_end + max(t.ard, t.ack_wait) + t.irq + t.spi[2] + t.spi[1])
+                      - sched.now_us())
+            self._tx.flush()
+            stats.lost += 1
+            return False
         finally:
             self._writing = False
-
-    def _write(self, payload: bytes):
-        data = bytes(payload[:MAX_PAYLOAD_LEN]) or b"\x00"
-        sched, t, stats = self._sched, self.timing, self.stats
-        stats.sent += 1
-        if self._tx.push(TxEntry(None, data)):
-            self._pid = (self._pid + 1) & 0b11
-        else:
-            stats.tx_fifo_full += 1
-        packet = EsbPacket(address=self._tx_on_air, pid=self._pid, no_ack=False,
-                           payload=self._tx.head().payload)
-        crc = esb_crc(packet.address, packet.pcf(), packet.payload, self.config.crc_bytes)
-        airtime = t.airtime[len(packet.payload)]
-        t_end = sched.now_us() + t.spi[1 + len(data)] + T_STBY2A_US + airtime
-        for attempt in range(self.config.retry_count + 1):
-            if attempt:
-                stats.retransmits += 1
-                t_end += t.retry_gap + airtime
-            yield max(0, round(t_end) - sched.now_us())
-            ack = self._air.transmit(self, packet, crc, t_end)
-            if ack is not None and self._ack_usable(ack, t_end):
-                yield max(0, round(ack[1] + t.irq + t.spi[2]) - sched.now_us())
-                if ack[0]:
-                    self._rx.push(0, ack[0])
-                    self._rx_ready()
-                self._tx.pop_head()
-                stats.acked += 1
-                return True
-        yield max(0, round(t_end + max(t.ard, t.ack_wait) + t.irq + t.spi[2] + t.spi[1])
-                  - sched.now_us())
-        self._tx.flush()
-        stats.lost += 1
-        return False
 
     def _ack_usable(self, ack: tuple[bytes, float], t_end_us: float) -> bool:
         ack_payload, t_ack_end = ack
