@@ -117,7 +117,7 @@ def preamble_for(address_on_air: bytes) -> int:
     return 0xAA if address_on_air[0] & 0x80 else 0x55
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class EsbPacket:
     """One Enhanced ShockBurst packet, without preamble and CRC.
 

@@ -54,7 +54,7 @@ PAYLOAD_LENGTHS: Mapping[int, frozenset[int]] = MappingProxyType({
 DROP_CAUSES = ("crc", "cobs", "oversize", "unknown_type", "bad_payload")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Frame:
     """One good serial frame: its type byte and its payload (without CRC)."""
 
@@ -166,7 +166,14 @@ class SerialFramer:
 
     def feed(self, data: bytes) -> None:
         """Take bytes as they arrive, in chunks of any size."""
-        *complete, tail = bytes(data).split(b"\x00")
+        data = bytes(data)
+        end = len(data) - 1
+        if end > 0 and not self._partial and not self._overflowed and data.find(0) == end:
+            # the usual chunk, exactly one frame and its delimiter: no split, no buffering
+            # (an oversize one is dropped by the parser, counted once, as the general path does)
+            self._take(data[:end])
+            return
+        *complete, tail = data.split(b"\x00")
         for piece in complete:
             self._append(piece)
             self._end_of_frame()
@@ -197,9 +204,13 @@ class SerialFramer:
             return
         if not self._partial:
             return  # back-to-back delimiters: idle line, not a frame
-        result = _parse(bytes(self._partial), self._payload_lengths)
+        encoded = bytes(self._partial)
         self._partial.clear()
-        if isinstance(result, Frame):
+        self._take(encoded)
+
+    def _take(self, encoded: bytes) -> None:
+        result = _parse(encoded, self._payload_lengths)
+        if type(result) is Frame:
             self._stats["frames"] += 1
             self._ready.append(result)
         else:

@@ -141,26 +141,29 @@ class GroundMcu:
 
     # -- the loop -------------------------------------------------------------------------
     def _loop(self):
-        cfg = self.config
+        cfg, chip, uart, framer, backlog = (self.config, self.chip, self.uart, self.framer,
+                                            self._backlog)
         while True:
             worked = False
-            if self.chip.rx_fifo_full():
+            if chip.rx_fifo_full():
                 self.rx_fifo_full_seen += 1
             # one pass takes the packets present when it starts (at most the 3 of the FIFO and
             # 3 held back by the last 'P'), then serial and the timer: under overload, with
             # Serial.write blocking, radio traffic must not starve the rest
-            while self.chip.available():
-                self._backlog.append(self._read_packet())
-            for _ in range(len(self._backlog)):
+            while chip.available():
+                backlog.append(self._read_packet())
+            for _ in range(len(backlog)):
                 worked = True
-                packet = self._backlog.popleft()
+                packet = backlog.popleft()
                 if cfg.packet_cost_us:
                     yield cfg.packet_cost_us
-                yield from self._on_packet(packet)
-            data = self.uart.read_available()
+                pair = self._on_packet(packet)
+                if pair is not None:
+                    yield from self._send(FRAME_STATE, pair)
+            data = uart.read_available()
             if data:
-                self.framer.feed(data)
-            while (frame := self.framer.next_frame()) is not None:
+                framer.feed(data)
+            while (frame := framer.next_frame()) is not None:
                 worked = True
                 if cfg.frame_cost_us:
                     yield cfg.frame_cost_us
@@ -178,16 +181,18 @@ class GroundMcu:
         self.slot.packet_arrived()
         return self.chip.read()
 
-    def _on_packet(self, packet: bytes):
+    def _on_packet(self, packet: bytes) -> bytes | None:
+        """The 'S' payload (packet L then Q) when ``packet`` completes a pair."""
         if packet == self._last_packet:
             self.duplicates += 1
-            return
+            return None
         self._last_packet = packet
         self.rx_packets += 1
         pair = self.stages.feed(packet)
-        if pair is not None:
-            self.state_frames_sent += 1
-            yield from self._send(FRAME_STATE, pair[0] + pair[1])
+        if pair is None:
+            return None
+        self.state_frames_sent += 1
+        return pair[0] + pair[1]
 
     def _on_frame(self, frame: Frame):
         if frame.type == FRAME_PWM:

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 
 from firmware_sim.radio.air import Air
 from firmware_sim.radio.fifo import RxFifo, TxEntry, TxFifo
-from firmware_sim.radio.timing import T_STBY2A_US, RadioConfig, Timing
+from firmware_sim.radio.timing import FIFO_DEPTH, T_STBY2A_US, RadioConfig, Timing
 from firmware_sim.scheduler import Scheduler
 from protocol.errors import QuadstackError
 from protocol.nrf24 import MAX_PAYLOAD_LEN, EsbPacket, esb_crc
@@ -196,7 +196,7 @@ class Nrf24Chip:
 
     # -- FIFOs ------------------------------------------------------------------------------
     def available(self) -> bool:
-        return len(self._rx) > 0
+        return bool(self._rx)
 
     def available_pipe(self) -> int | None:
         """The pipe of the oldest payload in the RX FIFO, None when it is empty."""
@@ -204,7 +204,7 @@ class Nrf24Chip:
 
     def read(self) -> bytes:
         """Take the oldest payload from the RX FIFO."""
-        item = self._rx.pop()
+        item = self._rx.take()
         if item is None:
             raise RadioUsageError(f"{self.name}: read() with an empty RX FIFO; check available()")
         return item[1]
@@ -244,19 +244,21 @@ class Nrf24Chip:
 
     def accept(self, packet: EsbPacket, crc: int, pipe: int, t_end_us: float) -> bytes | None:
         """Take a packet that passed its CRC; return the ACK payload (b"" plain) or None: no ACK."""
-        if self._rx.full():
-            self.stats.rx_fifo_overflows += 1
+        rx, stats = self._rx, self.stats
+        if len(rx) >= FIFO_DEPTH:
+            stats.rx_fifo_overflows += 1
             return None
-        if self._last_rx.get(pipe) == (packet.pid, crc):
-            self.stats.duplicates += 1
+        seen = (packet.pid, crc)
+        if self._last_rx.get(pipe) == seen:
+            stats.duplicates += 1
             entry = self._tx.in_flight(pipe)
         else:
-            self._last_rx[pipe] = (packet.pid, crc)
-            self._rx.push(pipe, packet.payload)
-            self.stats.received += 1
+            self._last_rx[pipe] = seen
+            rx.push(pipe, packet.payload)
+            stats.received += 1
             entry = self._tx.next_ack_payload(pipe) if self.config.ack_payloads else None
             if entry is not None:
-                self.stats.ack_payloads_sent += 1
+                stats.ack_payloads_sent += 1
             self._rx_ready()
         ack_payload = entry.payload if entry is not None else b""
         # turnaround, the ACK, and the turnaround back to RX: deaf meanwhile
@@ -287,8 +289,7 @@ class Nrf24Chip:
                 self._pid = (self._pid + 1) & 0b11
             else:
                 stats.tx_fifo_full += 1
-            packet = EsbPacket(address=self._tx_on_air, pid=self._pid, no_ack=False,
-                               payload=self._tx.head().payload)
+            packet = EsbPacket(self._tx_on_air, self._pid, False, self._tx.head().payload)
             crc = esb_crc(packet.address, packet.pcf(), packet.payload, self.config.crc_bytes)
             airtime = t.airtime[len(packet.payload)]
             t_end = sched.now_us() + t.spi[1 + len(data)] + T_STBY2A_US + airtime

@@ -79,28 +79,27 @@ class TxFifo:
         return None
 
 
-class RxFifo:
-    """Three slots of ``(pipe, payload)``, oldest first."""
+class RxFifo(deque):
+    """Three slots of ``(pipe, payload)``, oldest first.
 
-    __slots__ = ("_slots",)
+    A deque itself, so that ``len()`` and truth, which the firmware asks several times a
+    loop, cost no Python call.
+    """
 
-    def __init__(self):
-        self._slots: deque[tuple[int, bytes]] = deque()
-
-    def __len__(self) -> int:
-        return len(self._slots)
+    __slots__ = ()
 
     def full(self) -> bool:
-        return len(self._slots) >= FIFO_DEPTH
+        return len(self) >= FIFO_DEPTH
 
     def push(self, pipe: int, payload: bytes) -> None:
-        self._slots.append((pipe, payload))
+        self.append((pipe, payload))
 
     def head_pipe(self) -> int | None:
-        return self._slots[0][0] if self._slots else None
+        return self[0][0] if self else None
 
-    def pop(self) -> tuple[int, bytes] | None:
-        return self._slots.popleft() if self._slots else None
+    def take(self) -> tuple[int, bytes] | None:
+        """Remove and return the oldest slot, None when empty."""
+        return self.popleft() if self else None
 
     def flush(self) -> None:
-        self._slots.clear()
+        self.clear()
