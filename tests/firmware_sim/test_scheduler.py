@@ -141,3 +141,25 @@ def test_lockstep_runs_are_not_paced_and_bin_nothing():
     sched.every(1_000, lambda t: None)
     sched.run_until(50_000)
     assert sched.stats.events == 51 and sum(sched.stats.late_histogram) == 0
+
+
+def test_call_at_runs_in_time_priority_and_insertion_order_without_the_worlds():
+    sched = Scheduler()
+    order = []
+
+    class Recorder:
+        t_us = 0
+
+        def advance_to(self, t_us):
+            self.t_us = t_us
+
+    world = Recorder()
+    sched.add_world(world)
+    sched.at(700, lambda t: order.append(("at", t)), priority=1, world=False)
+    sched.call_at(700, lambda t: order.append(("call b", t, world.t_us)), priority=1)
+    sched.call_at(700, lambda t: order.append(("call a", t)), priority=0)
+    sched.call_at(300, lambda t: sched.call_at(100, lambda t2: order.append(("late", t2))))
+    sched.run_until(1_000)
+    # one asked for in the past runs now, never before; the world is left where it was
+    assert order == [("late", 300), ("call a", 700), ("at", 700), ("call b", 700, 0)]
+    assert world.t_us == 1_000

@@ -110,6 +110,22 @@ def test_each_drop_is_counted_by_cause_and_the_next_frame_survives():
                                   "unknown_type": 1, "bad_payload": 1}
 
 
+def test_frame_sized_chunks_count_every_drop_as_one_whole_stream_does():
+    # a serial line hands the framer one frame per chunk: that path must drop and count alike
+    stream = (raw_frame(b"Z" + b"abc") + b"\x07" * 200 + b"\x00" + PWM_WIRE
+              + b"\x05\x11\x22\x00" + b"\x00\x00" + raw_frame(b"H" + b"\x01\x01")
+              + b"\x01\x00" + PWM_WIRE)
+    whole = SerialFramer()
+    whole.feed(stream)
+    per_frame = SerialFramer()
+    for piece in stream.split(b"\x00")[:-1]:
+        per_frame.feed(piece + b"\x00")
+    assert drain(per_frame) == drain(whole) == [Frame(0x50, PWM_PAYLOAD)] * 2
+    assert dict(per_frame.stats) == dict(whole.stats) == {
+        "frames": 2, "crc": 1, "cobs": 1, "oversize": 1, "unknown_type": 1, "bad_payload": 1}
+    assert per_frame.pending_bytes == 0
+
+
 def test_a_stream_without_zero_bytes_does_not_grow_memory():
     framer = SerialFramer()
     for _ in range(1000):
