@@ -20,6 +20,7 @@ The same kernel runs in lockstep (as fast as the CPU allows) or paced to the wal
 from __future__ import annotations
 
 import heapq
+import itertools
 import time
 from bisect import bisect_left
 from collections.abc import Callable, Generator
@@ -76,9 +77,13 @@ class Signal:
         self.name = name
 
     def fire(self) -> None:
-        waiters, self._waiters = self._waiters, []
+        waiters = self._waiters
+        if not waiters:
+            return                      # most fires wake nobody: no new list for them
+        self._waiters = []
+        sched = self._sched
         for proc in waiters:
-            self._sched._resume_soon(proc)
+            sched._resume_soon(proc)
 
 
 @dataclass(eq=False, slots=True)
@@ -154,7 +159,7 @@ class Scheduler:
     def __init__(self, clock: SimClock | None = None):
         self.clock = clock if clock is not None else SimClock()
         self._queue: list[tuple[int, int, int, object]] = []
-        self._seq = 0
+        self._seq = itertools.count(1)      # insertion order, the last tie-break
         self._worlds: list[World] = []
         self._world_us = self.clock._now_us      # the time the worlds have been advanced to
         self._stopped = False
@@ -207,8 +212,7 @@ class Scheduler:
     def call_at(self, t_us: int, fn: Callable[[int], object], *, priority: int = 0) -> None:
         """Call ``fn(now_us)`` once at ``t_us`` (not before now), for code that never cancels
         it and never looks at a world: no handle is made."""
-        self._seq += 1
-        heapq.heappush(self._queue, (max(t_us, self.clock._now_us), priority, self._seq,
+        heapq.heappush(self._queue, (max(t_us, self.clock._now_us), priority, next(self._seq),
                                      (_UNCANCELLED_NO_WORLD, fn)))
 
     def after(self, delay_us: int, fn: Callable[[int], object], *, priority: int = 0,
@@ -244,66 +248,67 @@ class Scheduler:
         """
         t_end_us = int(t_end_us)
         self._stopped = False
-        queue = self._queue
-        clock = self.clock
-        worlds = self._worlds
-        stats = self.stats
         if pacer is not None:
-            pacer.start(clock._now_us)
-        heappop, heappush = heapq.heappop, heapq.heappush
-        # the per-event path, dispatch inlined: a call per event costs as much as the heap
-        while queue and queue[0][0] <= t_end_us and not self._stopped:
-            t_us, _prio, _seq, item = heappop(queue)
-            kind = type(item)
-            handle = item[0] if kind is tuple else item
-            if handle.cancelled:
-                continue
-            if pacer is not None:
-                self._pace(pacer, t_us)
-            if t_us > clock._now_us:
-                clock._now_us = t_us
-            if handle.world and self._world_us < t_us:
-                for world in worlds:
-                    world.advance_to(t_us)
-                self._world_us = t_us
-            stats.events += 1
-            if kind is Process:
-                try:
-                    wait = next(item.gen)
-                except StopIteration as stop:
-                    item.finished = True
-                    item.result = stop.value
-                    continue
-                if type(wait) is int and wait >= 0:
-                    self._seq += 1
-                    heappush(queue, (clock._now_us + wait, item.priority, self._seq, item))
-                else:
-                    self._block(item, wait)
-            elif kind is Task:
-                item.runs += 1
-                item.fn(t_us)
-                if not item.cancelled:
-                    self._seq += 1
-                    heappush(queue, (t_us + item.period_us, item.priority, self._seq, item))
-            else:
-                item[1](t_us)
+            pacer.start(self.clock._now_us)
+        self._run_events(t_end_us, pacer)
+        clock = self.clock
         if not self._stopped and t_end_us > clock._now_us:
             if pacer is not None:
                 pacer.wait_until(t_end_us)
             clock._now_us = t_end_us
         self.sync_worlds()              # whoever looks after the run sees the worlds at now
 
+    def _run_events(self, t_end_us: int, pacer: WallPacer | None) -> None:
+        # the per-event path, dispatch inlined: a call per event costs as much as the heap
+        queue, clock, worlds = self._queue, self.clock, self._worlds
+        heappop, heappush, seq = heapq.heappop, heapq.heappush, self._seq
+        events = 0
+        try:
+            while queue and queue[0][0] <= t_end_us and not self._stopped:
+                t_us, _prio, _seq, item = heappop(queue)
+                kind = type(item)
+                handle = item[0] if kind is tuple else item
+                if handle.cancelled:
+                    continue
+                if pacer is not None:
+                    self._pace(pacer, t_us)
+                if t_us > clock._now_us:
+                    clock._now_us = t_us
+                if handle.world and self._world_us < t_us:
+                    for world in worlds:
+                        world.advance_to(t_us)
+                    self._world_us = t_us
+                events += 1
+                if kind is Process:
+                    try:
+                        wait = next(item.gen)
+                    except StopIteration as stop:
+                        item.finished = True
+                        item.result = stop.value
+                        continue
+                    if type(wait) is int and wait >= 0:
+                        heappush(queue, (clock._now_us + wait, item.priority, next(seq), item))
+                    else:
+                        self._block(item, wait)
+                elif kind is Task:
+                    item.runs += 1
+                    item.fn(t_us)
+                    if not item.cancelled:
+                        heappush(queue, (t_us + item.period_us, item.priority, next(seq), item))
+                else:
+                    item[1](t_us)
+        finally:
+            self.stats.events += events   # counted in a local: one attribute write per run
+
     def pending(self) -> int:
         return len(self._queue)
 
     # -- internals ------------------------------------------------------------------------
     def _push(self, t_us: int, priority: int, item: object) -> None:
-        self._seq += 1
-        heapq.heappush(self._queue, (t_us, priority, self._seq, item))
+        heapq.heappush(self._queue, (t_us, priority, next(self._seq), item))
 
     def _resume_soon(self, proc: Process) -> None:
-        self._seq += 1
-        heapq.heappush(self._queue, (self.clock._now_us, proc.priority, self._seq, proc))
+        heapq.heappush(self._queue, (self.clock._now_us, proc.priority, next(self._seq), proc))
 
     def _pace(self, pacer: WallPacer, t_us: int) -> None:
         stats = self.stats

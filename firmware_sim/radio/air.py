@@ -51,6 +51,8 @@ class Air:
         spec = parse_loss(loss) if isinstance(loss, str) else loss
         self.loss = LossProcess(spec, rng)
         self._chips: list[Nrf24Chip] = []
+        #: per sender, the chips on its channel, data rate and address width (configs are frozen)
+        self._peers: dict[Nrf24Chip, list[Nrf24Chip]] = {}
         self._edges: list[float] = []       # sorted cut/restore instants; odd count inside = cut
         #: A radio that may answer before the addressed receiver (firmware_sim.radio.attacker)
         self.intruder = None
@@ -58,6 +60,7 @@ class Air:
     # -- wiring and link control ------------------------------------------------------------
     def attach(self, chip: Nrf24Chip) -> None:
         self._chips.append(chip)
+        self._peers.clear()
 
     def cut(self, t_us: float) -> None:
         """From ``t_us`` on, every frame overlapping the cut is lost.
@@ -177,15 +180,18 @@ class Air:
         return back.payload, t_ack_end
 
     def _receiver_for(self, sender: Nrf24Chip, address: bytes, t_start_us: float):
-        cfg = sender.config
-        for chip in self._chips:
-            if chip is sender:
-                continue
-            ccfg = chip.config
-            if (ccfg.channel != cfg.channel or ccfg.data_rate_bps != cfg.data_rate_bps
-                    or ccfg.address_width != cfg.address_width):
-                continue
+        peers = self._peers.get(sender)
+        if peers is None:
+            peers = self._peers[sender] = self._same_air(sender)
+        for chip in peers:
             pipe = chip.hears(address, t_start_us)
             if pipe is not None:
                 return chip, pipe
         return None, None
+
+    def _same_air(self, sender: Nrf24Chip) -> list[Nrf24Chip]:
+        cfg = sender.config
+        return [chip for chip in self._chips if chip is not sender
+                and chip.config.channel == cfg.channel
+                and chip.config.data_rate_bps == cfg.data_rate_bps
+                and chip.config.address_width == cfg.address_width]

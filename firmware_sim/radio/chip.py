@@ -210,7 +210,7 @@ class Nrf24Chip:
         return item[1]
 
     def rx_fifo_full(self) -> bool:
-        return self._rx.full()
+        return len(self._rx) >= FIFO_DEPTH
 
     def tx_fifo_full(self) -> bool:
         return self._tx.full()
