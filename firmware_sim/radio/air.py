@@ -140,37 +140,48 @@ class Air:
             empty for a plain ACK), else None.
         """
         cfg = sender.config
-        timing = sender.timing
-        t_start = t_end_us - timing.airtime[len(packet.payload)]
+        t_start = t_end_us - sender.timing.airtime[len(packet.payload)]
         receiver, pipe = self._receiver_for(sender, packet.address, t_start)
         if receiver is None:
             return None
-        heard = self.deliver_frame(packet, t_start, t_end_us, cfg.crc_bytes,
-                                   receiver.config.crc_bytes, cfg.address_width)
-        if heard is None:
-            return None
-        if heard is CORRUPT:
-            receiver.stats.crc_errors += 1
-            return None
-        if heard is not packet:              # corrupted, yet the CRC passed
-            crc = esb_crc(heard.address, heard.pcf(), heard.payload, receiver.config.crc_bytes)
+        rx_crc_bytes = receiver.config.crc_bytes
+        # no bit can flip: a frame arrives as sent or not at all, so the bits need not be
+        # built (the draws are deliver_frame's, in its order)
+        exact = not self.loss.ber and rx_crc_bytes == cfg.crc_bytes
+        if exact:
+            if not self.link_up(t_start, t_end_us) or self.loss.frame_lost(t_start):
+                return None
+            heard = packet
+        else:
+            heard = self.deliver_frame(packet, t_start, t_end_us, cfg.crc_bytes, rx_crc_bytes,
+                                       cfg.address_width)
+            if heard is None:
+                return None
+            if heard is CORRUPT:
+                receiver.stats.crc_errors += 1
+                return None
+            if heard is not packet:              # corrupted, yet the CRC passed
+                crc = esb_crc(heard.address, heard.pcf(), heard.payload, rx_crc_bytes)
         ack_payload = receiver.accept(heard, crc, pipe, t_end_us)
         if self.intruder is not None:
             ack_payload = self.intruder.answer(heard, ack_payload, t_end_us)
         if ack_payload is None:
             return None
+        return self._ack_back(sender, receiver, packet, ack_payload, t_end_us, exact)
+
+    def _ack_back(self, sender: Nrf24Chip, receiver: Nrf24Chip, packet: EsbPacket,
+                  ack_payload: bytes, t_end_us: float, exact: bool):
+        """The receiver's ACK on its way to ``sender``: see :meth:`transmit`'s return."""
         t_ack_start = t_end_us + T_STBY2A_US
         t_ack_end = t_ack_start + receiver.timing.airtime[len(ack_payload)]
-        rx_crc_bytes = receiver.config.crc_bytes
-        if not self.loss.ber and rx_crc_bytes == cfg.crc_bytes:
-            # no bit can flip: the ACK arrives as sent or not at all, so no packet is built
-            # (the draws are deliver_frame's, in its order)
+        if exact:
             if not self.link_up(t_ack_start, t_ack_end) or self.loss.frame_lost(t_ack_start):
                 return None
             return ack_payload, t_ack_end
+        cfg = sender.config
         ack = EsbPacket(address=packet.address, pid=packet.pid, no_ack=False,
                         payload=ack_payload)
-        back = self.deliver_frame(ack, t_ack_start, t_ack_end, rx_crc_bytes,
+        back = self.deliver_frame(ack, t_ack_start, t_ack_end, receiver.config.crc_bytes,
                                   cfg.crc_bytes, cfg.address_width)
         if back is None:
             return None

@@ -189,3 +189,26 @@ def test_link_changes_must_come_in_time_order():
     assert air.link_up(2_000, 9_000) and air.link_up(0, 999)
     with pytest.raises(ConfigError):
         air.cut(1_500)
+
+
+def test_without_bit_errors_the_air_decides_as_the_bit_level_path_does():
+    # a frame that no bit can flip skips the bit strings; a BER too small to ever flip one
+    # forces the bit-level path, which must draw and decide exactly alike (loss, cut, ACKs)
+    def outcomes(ber: float) -> list:
+        link = Link(loss="iid:p=0.3", seed=11)
+        link.air.loss.ber = ber
+        link.air.cut(20_000_000)
+        link.air.restore(30_000_000)
+        got = []
+        for i in range(300):
+            if i % 7 == 0:
+                link.rx.write_ack_payload(1, bytes([i % 256, 1, 2]))
+            ok, blocked_us = link.write(bytes([i % 256]) * 9)
+            got.append((ok, blocked_us, link.drain_rx(), link.drain_tx(),
+                        link.tx.stats.as_dict(), link.rx.stats.as_dict()))
+        return got
+
+    fast, bit_level = outcomes(0.0), outcomes(1e-300)
+    assert fast == bit_level
+    assert {o[0] for o in fast} == {True, False}          # both ACKs and MAX_RT happened
+    assert any(o[3] for o in fast)                         # ACK payloads came back
