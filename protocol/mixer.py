@@ -69,18 +69,29 @@ class Mixer:
         saturated : bool
             True when the wrench could not be met exactly.
         """
+        omega_sq, _, saturated = self.allocate_values(wrench)
+        return omega_sq, saturated
+
+    def allocate_values(self, wrench) -> tuple[np.ndarray, list[float], bool]:
+        """:meth:`allocate`, with the rotor speeds squared also as a list of floats (what the
+        per-cycle pulse computation reads)."""
         w = np.asarray(wrench, dtype=float)
-        lo, hi = 0.0, self.omega_sq_max
         full = self.inverse @ w
         values = full.tolist()
-        if min(values) >= lo and max(values) <= hi:
-            return full, False
+        if min(values) >= 0.0 and max(values) <= self.omega_sq_max:
+            return full, values, False
+        omega_sq = self._saturate(w, full)
+        return omega_sq, omega_sq.tolist(), True
+
+    def _saturate(self, w: np.ndarray, full: np.ndarray) -> np.ndarray:
+        """The allocation within [0, omega_sq_max] when ``full`` (the exact one) is not."""
+        lo, hi = 0.0, self.omega_sq_max
         # 1. drop as little yaw as needed
         no_yaw = full - self._yaw_col * w[3]
         if no_yaw.min() >= lo and no_yaw.max() <= hi:
             k = _largest_fraction(no_yaw, self._yaw_col * w[3], lo, hi)
             # clip only removes round-off here (k already keeps every rotor inside)
-            return np.clip(no_yaw + k * self._yaw_col * w[3], lo, hi), True
+            return np.clip(no_yaw + k * self._yaw_col * w[3], lo, hi)
         # 2. shift collective thrust to fit roll/pitch; 3. scale roll/pitch if the spread is too big
         spread = no_yaw.max() - no_yaw.min()
         if spread > hi - lo:
@@ -91,7 +102,7 @@ class Mixer:
             no_yaw = no_yaw + ones * (lo - no_yaw.min())
         if no_yaw.max() > hi:
             no_yaw = no_yaw - ones * (no_yaw.max() - hi)
-        return np.clip(no_yaw, lo, hi), True
+        return np.clip(no_yaw, lo, hi)
 
 
 def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
@@ -183,11 +194,10 @@ class RotorActuation(Actuation):
         self._top_rad_s = m.omega_max_rad_s * m.gain
 
     def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
-        omega_sq, saturated = self.mixer.allocate(wrench)
-        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+        omega_sq, values, saturated = self.mixer.allocate_values(wrench)
+        top, lo, span, sqrt = self._top_rad_s, self.pwm_min_us, self._span_us, math.sqrt
         # scalar code: the control loop calls this every cycle
-        pwm = tuple(round(lo + min(max(math.sqrt(v) / top, 0.0), 1.0) * span)
-                    for v in omega_sq.tolist())
+        pwm = tuple([round(lo + min(max(sqrt(v) / top, 0.0), 1.0) * span) for v in values])
         produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
         return pwm, produced, saturated
 

@@ -30,6 +30,7 @@ from protocol.errors import (
 from protocol.wire_format import PwmFormat
 
 COMMANDS = ("none", "arm", "disarm", "kill")  # wire values 0..3
+_N_COMMANDS = len(COMMANDS)
 PWM_MIN_US = 1000
 PWM_MAX_US = 2000
 KEY_LEN = 32
@@ -83,6 +84,19 @@ class SignedPwm:
     tag: bytes
 
 
+def trusted_command(seq: int | None, pwm_us: tuple[int, int, int, int],
+                    command: str = "none") -> PwmCommand:
+    """A :class:`PwmCommand` of values already known good: a tuple of four pulses and one of
+    :data:`COMMANDS` (a decoder's checked fields, a controller's pulses).
+
+    For the per-cycle paths: filling the frozen instance's ``__dict__`` at once skips the
+    generated ``__init__`` and its checks, which cost more than the rest of a decode.
+    """
+    cmd = object.__new__(PwmCommand)
+    cmd.__dict__.update(seq=seq, pwm_us=pwm_us, command=command)
+    return cmd
+
+
 def _pulse(value: float, lo: int, hi: int) -> int:
     if type(value) is int and lo <= value <= hi:  # the common case, every cycle
         return value
@@ -98,8 +112,10 @@ def _binary_fields(cmd: PwmCommand) -> tuple:
     # four pulses, as PwmCommand checks; unrolled because the control loop encodes every cycle
     p0, p1, p2, p3 = cmd.pwm_us
     lo, hi = PWM_MIN_US, PWM_MAX_US
-    p0, p1, p2, p3 = _pulse(p0, lo, hi), _pulse(p1, lo, hi), _pulse(p2, lo, hi), \
-        _pulse(p3, lo, hi)
+    if not (type(p0) is int and type(p1) is int and type(p2) is int and type(p3) is int
+            and lo <= p0 <= hi and lo <= p1 <= hi and lo <= p2 <= hi and lo <= p3 <= hi):
+        p0, p1, p2, p3 = _pulse(p0, lo, hi), _pulse(p1, lo, hi), _pulse(p2, lo, hi), \
+            _pulse(p3, lo, hi)
     return int(cmd.seq) & 0xFF, p0, p1, p2, p3, COMMANDS.index(cmd.command)
 
 
@@ -109,7 +125,7 @@ def _command_from_fields(seq: int, pulses: tuple, command: int) -> PwmCommand:
             raise FieldRangeError(f"PWM pulse {pulse} µs is outside {PWM_MIN_US}..{PWM_MAX_US}")
     if command >= len(COMMANDS):
         raise FieldRangeError(f"PWM command byte {command} is not 0..3")
-    return PwmCommand(seq=seq, pwm_us=pulses, command=COMMANDS[command])
+    return trusted_command(seq, pulses, COMMANDS[command])
 
 
 def _check_length(payload: bytes, fmt: PwmFormat) -> None:
@@ -139,7 +155,11 @@ def _decode_binary(payload: bytes, key: bytes | None) -> PwmCommand:
         raise UnknownTypeError(f"binary PWM payload must start with 'P', not "
                                f"{bytes(payload[:1])!r}")
     _, seq, p0, p1, p2, p3, command = _BINARY.unpack(payload)
-    return _command_from_fields(seq, (p0, p1, p2, p3), command)
+    lo, hi = PWM_MIN_US, PWM_MAX_US
+    if lo <= p0 <= hi and lo <= p1 <= hi and lo <= p2 <= hi and lo <= p3 <= hi \
+            and command < _N_COMMANDS:
+        return trusted_command(seq, (p0, p1, p2, p3), COMMANDS[command])
+    return _command_from_fields(seq, (p0, p1, p2, p3), command)  # raises the precise error
 
 
 def _encode_ascii(cmd: PwmCommand, key: bytes | None, counter: int | None) -> bytes:

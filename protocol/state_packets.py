@@ -85,37 +85,39 @@ def _encode_binary(s: StateSample) -> tuple[bytes, bytes]:
     return fast if fast is not None else _encode_binary_checked(s)
 
 
+#: ``math.degrees`` is ``x * (180.0 / pi)`` in one double multiply: inlined it is the same bits
+_DEG_PER_RAD = 180.0 / math.pi
+
+
 def _encode_binary_fast(s: StateSample) -> tuple[bytes, bytes] | None:
     try:
         seq = s.seq & 0xFF
         t_ms = s.t_ms & 0xFFFF
-        status = bool(s.armed) | bool(s.failsafe) << 1 | bool(s.gnss_fix) << 2 \
-            | bool(s.estimator_ok) << 3
-        if None in (s.armed, s.failsafe, s.gnss_fix, s.estimator_ok) \
+        armed, failsafe, fix, est_ok = s.armed, s.failsafe, s.gnss_fix, s.estimator_ok
+        if armed is None or failsafe is None or fix is None or est_ok is None \
                 or type(s.seq) is bool or type(s.t_ms) is bool:
             return None
-        deg, rem = math.degrees, math.remainder
-        ints = (round(rem(deg(s.roll_rad), 360.0) * 100.0),
-                round(rem(deg(s.pitch_rad), 360.0) * 100.0),
-                round(rem(deg(s.yaw_rad), 360.0) * 100.0),
-                round(deg(s.p_rad_s) * 10.0), round(deg(s.q_rad_s) * 10.0),
-                round(deg(s.r_rad_s) * 10.0),
-                round(s.u_m_s * 1000.0), round(s.v_m_s * 1000.0), round(s.w_m_s * 1000.0),
-                round(s.x_m * 1000.0), round(s.y_m * 1000.0), round(s.z_m * 1000.0),
-                round(s.vbat_v * 1000.0))
+        status = bool(armed) | bool(failsafe) << 1 | bool(fix) << 2 | bool(est_ok) << 3
+        k, rem = _DEG_PER_RAD, math.remainder
+        roll = round(rem(s.roll_rad * k, 360.0) * 100.0)
+        pitch = round(rem(s.pitch_rad * k, 360.0) * 100.0)
+        yaw = round(rem(s.yaw_rad * k, 360.0) * 100.0)
+        p, q, r = (round(s.p_rad_s * k * 10.0), round(s.q_rad_s * k * 10.0),
+                   round(s.r_rad_s * k * 10.0))
+        u, v, w = round(s.u_m_s * 1000.0), round(s.v_m_s * 1000.0), round(s.w_m_s * 1000.0)
+        x, y, z = round(s.x_m * 1000.0), round(s.y_m * 1000.0), round(s.z_m * 1000.0)
+        vbat = round(s.vbat_v * 1000.0)
     except (TypeError, ValueError, OverflowError, AttributeError):
         return None  # None, NaN or inf somewhere: the checked path explains or saturates
     lo16, hi16 = _I16
-    for v in ints[3:9]:
-        if not lo16 <= v <= hi16:
-            return None
-    for v in ints[9:12]:
-        if not _I32[0] <= v <= _I32[1]:
-            return None
-    if not 0 <= ints[12] <= _U16[1]:
+    lo32, hi32 = _I32
+    if not (lo16 <= p <= hi16 and lo16 <= q <= hi16 and lo16 <= r <= hi16
+            and lo16 <= u <= hi16 and lo16 <= v <= hi16 and lo16 <= w <= hi16
+            and lo32 <= x <= hi32 and lo32 <= y <= hi32 and lo32 <= z <= hi32
+            and 0 <= vbat <= _U16[1]):
         return None
-    return (_L_BIN.pack(KEY_L, seq, t_ms, *ints[0:6], status),
-            _Q_BIN.pack(KEY_Q, seq, *ints[6:13]))
+    return (_L_BIN.pack(KEY_L, seq, t_ms, roll, pitch, yaw, p, q, r, status),
+            _Q_BIN.pack(KEY_Q, seq, u, v, w, x, y, z, vbat))
 
 
 def _encode_binary_checked(s: StateSample) -> tuple[bytes, bytes]:

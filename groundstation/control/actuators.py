@@ -5,6 +5,10 @@ that includes the motor lag needs them.  The laptop knows every command it sent 
 takes effect (on the ACK-payload link: one cycle later), and the preset gives the lag, so it can
 run the first-order actuator model itself.  Its error after a lost command decays with the lag
 (tens of ms).
+
+The model keeps its wrenches as lists of four Python floats: it runs every control cycle, and
+four scalar updates cost a fraction of the numpy calls they replace (the arithmetic, one
+multiply and one add per element, is the same, so the result is too).
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ class ActuatorModel:
     Parameters
     ----------
     hover_wrench : array_like (4,)
-        Where the model starts (a vehicle flying at hover).
+        Where the model starts (a vehicle flying at hover), [fz_n, tau_x_nm, tau_y_nm,
+        tau_z_nm].
     tau_s : float
         First-order lag from commanded to applied wrench, s (0: applied at once).
     dt_s : float
@@ -33,25 +38,32 @@ class ActuatorModel:
 
     def __init__(self, hover_wrench, *, tau_s: float, dt_s: float, delay_cycles: int):
         self._alpha = math.exp(-dt_s / tau_s) if tau_s > 0 else 0.0
+        self._beta = 1.0 - self._alpha
         self._delay = int(delay_cycles)
-        self.applied = np.array(hover_wrench, float)
-        self.last_command = self.applied.copy()
-        self._pending: deque[np.ndarray] = deque([self.applied.copy()] * self._delay)
+        self.reset(hover_wrench)
+
+    @property
+    def applied(self) -> np.ndarray:
+        """The wrench the motors produce now, (4,)."""
+        return np.array(self.applied_list)
 
     def in_effect(self) -> np.ndarray:
-        """The command the motors follow until the one computed now takes effect."""
-        return self._pending[0] if self._delay else self.applied
+        """The command the motors follow until the one computed now takes effect, (4,)."""
+        return np.array(self._pending[0] if self._delay else self.applied_list)
 
     def advance(self, command_wrench) -> None:
-        """One period passes; ``command_wrench`` is the command just sent."""
-        command = np.asarray(command_wrench, float)
+        """One period passes; ``command_wrench`` (4 floats or an array) is the command just
+        sent."""
+        command = (command_wrench.tolist() if type(command_wrench) is np.ndarray
+                   else [float(v) for v in command_wrench])
         self.last_command = command
         if self._delay:
             acting = self._pending.popleft()
             self._pending.append(command)
         else:
             acting = command
-        self.applied = self._alpha * self.applied + (1.0 - self._alpha) * acting
+        a, b = self._alpha, self._beta
+        self.applied_list = [a * w + b * c for w, c in zip(self.applied_list, acting, strict=True)]
 
     def hold(self, cycles: int) -> None:
         """``cycles`` periods passed with no new command (states lost on the way in): the
@@ -61,6 +73,7 @@ class ActuatorModel:
 
     def reset(self, wrench) -> None:
         """Motors known to be at ``wrench`` (e.g. stopped) with nothing in flight."""
-        self.applied = np.array(wrench, float)
-        self.last_command = self.applied.copy()
-        self._pending = deque([self.applied.copy()] * self._delay)
+        #: the wrench the motors produce now, as 4 floats (what :attr:`applied` returns)
+        self.applied_list = [float(v) for v in wrench]
+        self.last_command = list(self.applied_list)
+        self._pending: deque[list[float]] = deque([list(self.applied_list)] * self._delay)

@@ -52,6 +52,11 @@ class LqrController:
         self._pos_limit = position_error_limit_m
         self.saturated = False
         self.realised_wrench = self.actuation.hover_wrench
+        # the gain's operand, filled in place every cycle (no array built per cycle)
+        self._err = np.zeros(self._k.shape[1])
+        self._ref: Reference | None = None
+        self._ref_x: list[float] = []
+        self._ref_u: list[float] = []
 
     def reset(self) -> None:
         self._int[:] = 0.0
@@ -59,13 +64,21 @@ class LqrController:
 
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
         """x - x_ref with yaw wrapped and x, y rotated into the current heading frame."""
-        e = np.asarray(x, float) - ref.x
-        # scalar arithmetic on Python floats (one tolist is cheaper than four .item()): this
-        # runs every cycle
-        v = e.tolist()
-        ex, ey, ez = v[X], v[Y], v[Z]
-        e[YAW] = wrap_pi(v[YAW])
-        yaw = float(x[YAW])
+        return np.array(self._errors(_floats(x), self._reference_lists(ref)[0]))
+
+    def _reference_lists(self, ref: Reference) -> tuple[list[float], list[float]]:
+        # a held setpoint gives the same reference every cycle: convert it once
+        if ref is not self._ref:
+            self._ref, self._ref_x, self._ref_u = ref, ref.x.tolist(), ref.u.tolist()
+        return self._ref_x, self._ref_u
+
+    def _errors(self, x: list[float], ref_x: list[float]) -> list[float]:
+        # scalar arithmetic on Python floats: this runs every cycle, and twelve subtractions
+        # and a rotation cost less as floats than as numpy calls (the same IEEE operations)
+        e = [a - b for a, b in zip(x, ref_x, strict=True)]
+        ex, ey, ez = e[X], e[Y], e[Z]
+        e[YAW] = wrap_pi(e[YAW])
+        yaw = x[YAW]
         c, s = math.cos(yaw), math.sin(yaw)
         lim = self._pos_limit
         e[X] = min(max(c * ex + s * ey, -lim), lim)
@@ -74,18 +87,23 @@ class LqrController:
         return e
 
     def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
-               integrate: bool = True, w_applied: np.ndarray | None = None) -> np.ndarray:
+               integrate: bool = True, w_applied=None) -> np.ndarray:
         """The wrench to command now, [fz_n, tau_x_nm, tau_y_nm, tau_z_nm].
 
-        ``w_applied`` is the wrench the motors are producing (the design's actuator states,
-        reconstructed by the caller from the commands it sent); a design without actuator
-        states ignores it.
+        ``w_applied`` (4 floats or an array) is the wrench the motors are producing (the
+        design's actuator states, reconstructed by the caller from the commands it sent); a
+        design without actuator states ignores it.
         """
-        e = self.error(x, ref)
+        ref_x, ref_u = self._reference_lists(ref)
+        e = self._errors(_floats(x), ref_x)
         if self._has_act:
-            w_err = np.zeros(4) if w_applied is None else w_applied - ref.u
-            e = np.concatenate((e, w_err))
-        u = ref.u - self._k @ e
+            if w_applied is None:
+                e.extend((0.0, 0.0, 0.0, 0.0))
+            else:
+                e.extend([a - b for a, b in zip(_floats(w_applied), ref_u, strict=True)])
+        err = self._err
+        err[:] = e
+        u = ref.u - self._k @ err
         if self._k_int is not None:
             world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,
@@ -98,7 +116,7 @@ class LqrController:
         return u
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
-            integrate: bool = True, w_applied: np.ndarray | None = None) -> tuple[int, ...]:
+            integrate: bool = True, w_applied=None) -> tuple[int, ...]:
         """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated and
         the wrench the pulses produce (:attr:`realised_wrench`)."""
         pwm, self.realised_wrench, self.saturated = self.actuation.realise(
@@ -106,3 +124,8 @@ class LqrController:
         return pwm
 
 
+def _floats(v) -> list[float]:
+    """``v`` (an array or a sequence) as a list of Python floats."""
+    if type(v) is list:
+        return v
+    return v.tolist() if type(v) is np.ndarray else [float(a) for a in v]

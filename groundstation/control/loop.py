@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from protocol.preset import VehicleParams
-from protocol.pwm import PwmCommand
+from protocol.pwm import COMMANDS, PwmCommand, trusted_command
 from protocol.state_packets import StateSample
 
 from .actuators import ActuatorModel
@@ -86,11 +86,14 @@ class ControlLoop:
             self.actuators.reset(self._off_wrench)
             self.last_pwm_us = self.off_pwm
             return PwmCommand(seq=seq, pwm_us=self.off_pwm, command=command)
-        applied = self.actuators.applied
+        actuators = self.actuators
+        applied = actuators.applied_list
         if self.predictor is not None:
-            x, applied = self.predictor.predict(x, self.actuators.in_effect(), applied)
+            x, applied = self.predictor.predict(x, actuators.in_effect(), actuators.applied)
         pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s,
                                   w_applied=applied)
         self.last_pwm_us = pwm
-        self.actuators.advance(self.controller.realised_wrench)
-        return PwmCommand(seq=seq, pwm_us=self.last_pwm_us, command=command)
+        actuators.advance(self.controller.realised_wrench)
+        if command in COMMANDS:  # the pulses are the actuation's: a tuple of four ints
+            return trusted_command(seq, pwm, command)
+        return PwmCommand(seq=seq, pwm_us=pwm, command=command)  # raises the precise error

@@ -31,7 +31,7 @@ from ..links.registry import LinkRequest, OpenedLink, SimVehicle
 from ..links.serial_link import SerialLink
 from ..links.serial_open import open_traffic_log, pwm_signer, refuse_pwm_key
 from ..teleop.gimbal import AimLimits
-from .ideal_link import IdealLink, IdealVehicle
+from .ideal_link import Handover, IdealLink, IdealVehicle
 
 #: How often the ground station's timers run (LINK LOST, heartbeats, keys) besides the polls
 #: when bytes land, simulated µs.
@@ -48,8 +48,10 @@ class LockstepClock:
     Parameters
     ----------
     scheduler : Scheduler
-    arrival : Signal
-        Fires when the vehicle's bytes land at the ground station: the session is polled then.
+    arrival : Signal or Handover
+        Fires (a kernel signal: the session is polled in an event of its own) or rings (the
+        ideal link's handover: polled at once) when the vehicle's bytes land at the ground
+        station.
     timer_period_us : int or None
         Also poll it this often, for a link with timers of its own (LINK LOST, heartbeats);
         None polls only on arrivals (the ideal link: states every cycle, no timers).
@@ -64,7 +66,7 @@ class LockstepClock:
     realtime = False
     clock_ns = None
 
-    def __init__(self, scheduler: Scheduler, arrival: Signal, *,
+    def __init__(self, scheduler: Scheduler, arrival: Signal | Handover, *,
                  timer_period_us: int | None = TIMER_POLL_US, pacer: WallPacer | None = None,
                  touches_world: bool = True):
         self.scheduler = scheduler
@@ -79,14 +81,16 @@ class LockstepClock:
     def attach(self, session) -> None:
         poll = session.poll
         scheduler, arrival = self.scheduler, self.arrival
-
-        def on_arrival():
-            while True:
-                yield arrival
-                poll(scheduler.now_us())
-
         world = self.touches_world
-        scheduler.spawn(on_arrival(), priority=5, name="gs-arrival", world=world)
+        if isinstance(arrival, Handover):
+            arrival.connect(poll)
+        else:
+            def on_arrival():
+                while True:
+                    yield arrival
+                    poll(scheduler.now_us())
+
+            scheduler.spawn(on_arrival(), priority=5, name="gs-arrival", world=world)
         if self.timer_period_us is not None:
             scheduler.every(self.timer_period_us, poll, priority=6, name="gs-timers",
                             world=world)
@@ -156,7 +160,7 @@ def _open_ideal(request: LinkRequest, sim: SimVehicle, fmt: WireFormat, schedule
                                      np.random.SeedSequence(sim.seed).spawn(N_STREAMS)[
                                          STREAM_SPIKES]))
     scheduler.add_world(plant)
-    link = IdealLink(scheduler, fmt=fmt)
+    link = IdealLink(fmt=fmt)
     vehicle = IdealVehicle(scheduler, plant, link, armed=sim.state12 is not None)
     return OpenedLink(link, f"embedded vehicle ({params.name}, ideal link)",
                       LockstepClock(scheduler, link.arrival, timer_period_us=None, pacer=pacer,

@@ -9,6 +9,7 @@ failsafe), so controller problems show up apart from link ones.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -33,6 +34,27 @@ def sample_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) 
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
     return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
                                plant.battery_v, armed, False, True, True))
+
+
+class Handover:
+    """Where the ideal link's bytes land: it calls the ground station's poll at once, inside
+    the drone's own event.
+
+    A kernel signal would wake the poll in an event of its own at the same microsecond, run
+    next whatever else is due (nothing else is between the two), so calling it directly
+    changes what a cycle costs, never what it does.
+    """
+
+    def __init__(self):
+        self._polls: list[Callable[[int], object]] = []
+
+    def connect(self, poll: Callable[[int], object]) -> None:
+        """Call ``poll(now_us)`` whenever bytes land."""
+        self._polls.append(poll)
+
+    def ring(self, now_us: int) -> None:
+        for poll in self._polls:
+            poll(now_us)
 
 
 @dataclass(frozen=True)
@@ -85,16 +107,19 @@ class IdealLink:
 
     Parameters
     ----------
-    scheduler : Scheduler
-        Its :attr:`arrival` signal fires when the drone's bytes land.
     fmt : WireFormat or str
+
+    Attributes
+    ----------
+    arrival : Handover
+        Rings when the drone's bytes land.
     """
 
     lost = False
 
-    def __init__(self, scheduler: Scheduler, *, fmt: WireFormat | str = WireFormat.BINARY):
+    def __init__(self, *, fmt: WireFormat | str = WireFormat.BINARY):
         self.fmt = WireFormat(fmt)
-        self.arrival = scheduler.signal("ideal.arrival")
+        self.arrival = Handover()
         self.listener: LinkListener = NullListener()
         self.vehicle: IdealVehicle | None = None
         self.sent = self.states = self.bad_states = 0
@@ -109,7 +134,7 @@ class IdealLink:
     def deliver(self, l_pkt: bytes, q_pkt: bytes, now_us: int) -> None:
         """The drone's packets of one cycle land (called by the vehicle side)."""
         self._inbox.append((l_pkt, q_pkt))
-        self.arrival.fire()
+        self.arrival.ring(now_us)
 
     def poll(self, now_us: int) -> None:
         inbox = self._inbox
