@@ -249,11 +249,12 @@ class FlightSession:
         if self.end_reason is None:
             start = self.start_us if self.start_us is not None else now_us
             pilot = self.pilot
+            script_done = self.script_done
             if pilot.finished and pilot.settled:
                 self.end_reason = "script done" if self._landing_after_script else "quit"
-            elif self.script_done and pilot.settled:
+            elif script_done and pilot.settled:
                 self.end_reason = "script done"
-            elif self.script_done and self.duration_us is None \
+            elif script_done and self.duration_us is None \
                     and not self._landing_after_script and isinstance(pilot, TeleopPilot):
                 # nothing more to do and no time limit: land rather than fly on forever
                 self._landing_after_script = True

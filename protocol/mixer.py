@@ -78,7 +78,8 @@ class Mixer:
         w = np.asarray(wrench, dtype=float)
         full = self.inverse @ w
         values = full.tolist()
-        if min(values) >= 0.0 and max(values) <= self.omega_sq_max:
+        least, most = _min_max(values)
+        if least >= 0.0 and most <= self.omega_sq_max:
             return full, values, False
         omega_sq = self._saturate(w, full)
         return omega_sq, omega_sq.tolist(), True
@@ -103,6 +104,25 @@ class Mixer:
         if no_yaw.max() > hi:
             no_yaw = no_yaw - ones * (no_yaw.max() - hi)
         return np.clip(no_yaw, lo, hi)
+
+
+def _min_max(values: list[float]) -> tuple[float, float]:
+    """``(min(values), max(values))`` by the builtins' very comparisons (the first NaN-free
+    answer is the same), in one pass and without their call overhead (every cycle)."""
+    least = most = values[0]
+    for v in values:
+        if v < least:
+            least = v
+        if v > most:
+            most = v
+    return least, most
+
+
+def clamp(value: float, lo: float, hi: float) -> float:
+    """``min(max(value, lo), hi)`` by the builtins' very comparisons, a fraction of their
+    cost (the per-cycle pulse maps call it)."""
+    value = lo if lo > value else value
+    return hi if hi < value else value
 
 
 def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
@@ -197,18 +217,18 @@ class RotorActuation(Actuation):
         omega_sq, values, saturated = self.mixer.allocate_values(wrench)
         top, lo, span, sqrt = self._top_rad_s, self.pwm_min_us, self._span_us, math.sqrt
         # scalar code: the control loop calls this every cycle
-        pwm = tuple([round(lo + min(max(sqrt(v) / top, 0.0), 1.0) * span) for v in values])
+        pwm = tuple([round(lo + clamp(sqrt(v) / top, 0.0, 1.0) * span) for v in values])
         produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
         return pwm, produced, saturated
 
     def pwm_from_command(self, command) -> tuple[int, ...]:
         # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
         top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
-        return tuple(round(lo + min(max(om / top, 0.0), 1.0) * span) for om in command)
+        return tuple([round(lo + clamp(om / top, 0.0, 1.0) * span) for om in command])
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span, top = self.pwm_min_us, self.pwm_max_us, self._span_us, self._top_rad_s
-        return [(min(max(float(p), lo), hi) - lo) / span * top for p in pwm_us]
+        return [(clamp(float(p), lo, hi) - lo) / span * top for p in pwm_us]
 
     def command_from_wrench(self, wrench) -> np.ndarray:
         """Rotor speeds (rad/s) of the allocation: no rotor below zero or above its top."""
@@ -249,7 +269,7 @@ class WrenchActuation(Actuation):
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
-        frac = [(min(max(float(p), lo), hi) - lo) / span for p in pwm_us]
+        frac = [(clamp(float(p), lo, hi) - lo) / span for p in pwm_us]
         wmax = self._wrench_max.tolist()
         return [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
                                       for f, w in zip(frac[1:], wmax[1:], strict=True)]

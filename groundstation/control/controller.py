@@ -81,9 +81,9 @@ class LqrController:
         yaw = x[YAW]
         c, s = math.cos(yaw), math.sin(yaw)
         lim = self._pos_limit
-        e[X] = min(max(c * ex + s * ey, -lim), lim)
-        e[Y] = min(max(-s * ex + c * ey, -lim), lim)
-        e[Z] = min(max(ez, -lim), lim)
+        e[X] = _clip(c * ex + s * ey, lim)
+        e[Y] = _clip(-s * ex + c * ey, lim)
+        e[Z] = _clip(ez, lim)
         return e
 
     def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
@@ -129,3 +129,9 @@ def _floats(v) -> list[float]:
     if type(v) is list:
         return v
     return v.tolist() if type(v) is np.ndarray else [float(a) for a in v]
+
+
+def _clip(v: float, lim: float) -> float:
+    """``min(max(v, -lim), lim)``, the builtins' very comparisons (NaN passes, as there)."""
+    v = -lim if -lim > v else v
+    return lim if lim < v else v

@@ -16,8 +16,8 @@ from typing import ClassVar
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
 from protocol.errors import DecodeError
-from protocol.pwm import PwmCommand, decode_pwm, encode_pwm
-from protocol.state_packets import StateSample, decode_state, encode_state, sample_from_values
+from protocol.pwm import PWM_CODECS, PwmCommand
+from protocol.state_packets import STATE_CODECS, StateSample, sample_from_values
 from protocol.wire_format import WireFormat
 
 from ..events import PeerSeen
@@ -82,6 +82,9 @@ class IdealVehicle:
         self.seq = 0
         self.esc_pwm_us: tuple[int, ...] | None = None
         self._off = tuple(plant.actuation.motors_off_pwm().tolist())
+        # the codecs of the link's format, looked up once (they run every cycle)
+        self._encode_state = STATE_CODECS[link.fmt].encode
+        self._decode_pwm = PWM_CODECS[link.fmt.pwm_format].decode
         link.vehicle = self
         scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
                         name="ideal-link-cycle")
@@ -89,10 +92,10 @@ class IdealVehicle:
     def _cycle(self, now_us: int) -> None:
         sample = sample_from_truth(self.plant, self.seq, now_us, armed=self.armed)
         self.seq += 1
-        self.link.deliver(*encode_state(sample, self.link.fmt), now_us)
+        self.link.deliver(*self._encode_state(sample), now_us)
 
     def apply(self, payload: bytes) -> None:
-        cmd = decode_pwm(payload, self.link.fmt.pwm_format)
+        cmd = self._decode_pwm(payload, None)
         if cmd.command == "arm":
             self.armed = True
         elif cmd.command in ("disarm", "kill"):
@@ -120,6 +123,10 @@ class IdealLink:
     def __init__(self, *, fmt: WireFormat | str = WireFormat.BINARY):
         self.fmt = WireFormat(fmt)
         self.arrival = Handover()
+        self._carries_command = self.fmt.carries_command
+        # the codecs of the format, looked up once (they run every cycle)
+        self._decode_state = STATE_CODECS[self.fmt].decode
+        self._encode_pwm = PWM_CODECS[self.fmt.pwm_format].encode
         self.listener: LinkListener = NullListener()
         self.vehicle: IdealVehicle | None = None
         self.sent = self.states = self.bad_states = 0
@@ -141,7 +148,7 @@ class IdealLink:
         while inbox:
             l_pkt, q_pkt = inbox.popleft()
             try:
-                sample = decode_state(l_pkt, q_pkt, self.fmt)
+                sample = self._decode_state(l_pkt, q_pkt)
             except DecodeError:
                 self.bad_states += 1
                 continue
@@ -154,9 +161,9 @@ class IdealLink:
             self.listener.on_state(sample, now_us)
 
     def send(self, command: PwmCommand, now_us: int) -> bool:
-        if not self.fmt.carries_command and command.command != "none":
+        if not self._carries_command and command.command != "none":
             command = PwmCommand(command.seq, command.pwm_us)
-        self.vehicle.apply(encode_pwm(command, self.fmt.pwm_format))
+        self.vehicle.apply(self._encode_pwm(command, None, None))
         self.sent += 1
         return True
 

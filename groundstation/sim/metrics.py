@@ -73,8 +73,10 @@ class FlightMetrics:
             self._true12.append(true12)
             self._est12.append([r.roll_rad, r.pitch_rad, r.yaw_rad, r.p_rad_s, r.q_rad_s,
                                 r.r_rad_s, r.u_m_s, r.v_m_s, r.w_m_s, r.x_m, r.y_m, r.z_m])
-        self._tilt.append(math.acos(max(-1.0, min(1.0, math.cos(true12[0])
-                                                   * math.cos(true12[1])))))
+        # max(-1, min(1, c)) by the builtins' comparisons, without their call overhead
+        c = math.cos(true12[0]) * math.cos(true12[1])
+        c = c if c < 1.0 else 1.0
+        self._tilt.append(math.acos(c if c > -1.0 else -1.0))
         self._pwm.append(pwm_us)
         self._cmd.append(actuator_cmd.tolist())
 
