@@ -217,7 +217,13 @@ class RotorActuation(Actuation):
         omega_sq, values, saturated = self.mixer.allocate_values(wrench)
         top, lo, span, sqrt = self._top_rad_s, self.pwm_min_us, self._span_us, math.sqrt
         # scalar code: the control loop calls this every cycle
-        pwm = tuple([round(lo + clamp(sqrt(v) / top, 0.0, 1.0) * span) for v in values])
+        pulses = []
+        for v in values:
+            # min(max(f, 0.0), 1.0) by the builtins' very comparisons, without their calls
+            f = sqrt(v) / top
+            f = 0.0 if 0.0 > f else f
+            pulses.append(round(lo + (1.0 if 1.0 < f else f) * span))
+        pwm = tuple(pulses)
         produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
         return pwm, produced, saturated
 
@@ -228,7 +234,14 @@ class RotorActuation(Actuation):
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span, top = self.pwm_min_us, self.pwm_max_us, self._span_us, self._top_rad_s
-        return [(clamp(float(p), lo, hi) - lo) / span * top for p in pwm_us]
+        command = []
+        for p in pwm_us:
+            # min(max(v, lo), hi) by the builtins' very comparisons (the plant applies this
+            # every cycle)
+            v = float(p)
+            v = lo if lo > v else v
+            command.append(((hi if hi < v else v) - lo) / span * top)
+        return command
 
     def command_from_wrench(self, wrench) -> np.ndarray:
         """Rotor speeds (rad/s) of the allocation: no rotor below zero or above its top."""

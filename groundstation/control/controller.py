@@ -80,10 +80,16 @@ class LqrController:
         e[YAW] = wrap_pi(e[YAW])
         yaw = x[YAW]
         c, s = math.cos(yaw), math.sin(yaw)
-        lim = self._pos_limit
-        e[X] = _clip(c * ex + s * ey, lim)
-        e[Y] = _clip(-s * ex + c * ey, lim)
-        e[Z] = _clip(ez, lim)
+        lo, hi = -self._pos_limit, self._pos_limit
+        # min(max(v, lo), hi) by the builtins' very comparisons, without their calls
+        v = c * ex + s * ey
+        v = lo if lo > v else v
+        e[X] = hi if hi < v else v
+        v = -s * ex + c * ey
+        v = lo if lo > v else v
+        e[Y] = hi if hi < v else v
+        v = lo if lo > ez else ez
+        e[Z] = hi if hi < v else v
         return e
 
     def wrench(self, x: np.ndarray, ref: Reference, dt_s: float, *,
@@ -130,8 +136,3 @@ def _floats(v) -> list[float]:
         return v
     return v.tolist() if type(v) is np.ndarray else [float(a) for a in v]
 
-
-def _clip(v: float, lim: float) -> float:
-    """``min(max(v, -lim), lim)``, the builtins' very comparisons (NaN passes, as there)."""
-    v = -lim if -lim > v else v
-    return lim if lim < v else v
