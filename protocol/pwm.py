@@ -93,7 +93,8 @@ def trusted_command(seq: int | None, pwm_us: tuple[int, int, int, int],
     generated ``__init__`` and its checks, which cost more than the rest of a decode.
     """
     cmd = object.__new__(PwmCommand)
-    cmd.__dict__.update(seq=seq, pwm_us=pwm_us, command=command)
+    d = cmd.__dict__
+    d["seq"], d["pwm_us"], d["command"] = seq, pwm_us, command
     return cmd
 
 

@@ -19,7 +19,14 @@ from protocol.errors import (
     TruncatedError,
     UnknownTypeError,
 )
-from protocol.pwm import PwmSigner, PwmVerifier, ReplayError, decode_pwm_auth, unpack_pwm_auth
+from protocol.pwm import (
+    PwmSigner,
+    PwmVerifier,
+    ReplayError,
+    decode_pwm_auth,
+    trusted_command,
+    unpack_pwm_auth,
+)
 
 EXAMPLE = PwmCommand(seq=7, pwm_us=(1500, 1510, 1490, 1505), command="none")
 EXAMPLE_BYTES = bytes.fromhex("50 07 dc 05 e6 05 d2 05 e1 05 00")
@@ -48,6 +55,13 @@ def test_binary_round_trip(cmd):
     assert decode_pwm(encode_pwm(cmd)) == cmd
 
 
+@given(commands)
+def test_a_command_of_checked_values_is_the_one_the_constructor_builds(cmd):
+    trusted = trusted_command(cmd.seq, cmd.pwm_us, cmd.command)
+    assert trusted == cmd
+    assert encode_pwm(trusted) == encode_pwm(cmd)
+
+
 @given(st.tuples(*[st.integers(1000, 1999)] * 4))
 def test_ascii_round_trip(pulses):
     cmd = PwmCommand(seq=None, pwm_us=pulses)
@@ -64,6 +78,9 @@ def test_ascii_saturates_2000_to_999_and_below_1000_to_000():
 def test_binary_saturates_to_1000_2000_and_wraps_seq():
     payload = encode_pwm(PwmCommand(seq=257, pwm_us=(900, 2500, -math.inf, 1234.4)))
     assert struct.unpack("<cB4HB", payload)[1:] == (1, 1000, 2000, 1000, 1234, 0)
+    # in-range ints go straight through; a bool or an int out of range is saturated
+    payload = encode_pwm(PwmCommand(seq=2, pwm_us=(1000, 2000, True, 2001)))
+    assert struct.unpack("<cB4HB", payload)[1:] == (2, 1000, 2000, 1000, 2000, 0)
 
 
 def test_encoders_refuse_what_a_format_cannot_carry():

@@ -54,3 +54,22 @@ def test_fast_decoder_agrees_with_the_per_packet_decoders(sample):
             assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)
         else:
             assert a == b
+
+
+@settings(max_examples=200, deadline=None)
+@given(samples())
+def test_a_sample_built_from_its_values_is_the_one_the_constructor_builds(sample):
+    values = tuple(getattr(sample, name) for name in FIELD_NAMES)
+    built = sp.sample_from_values(values)
+    assert built == sample
+    assert [getattr(built, name) for name in FIELD_NAMES] == list(values)
+
+
+def test_a_sample_needs_every_field_value():
+    import pytest
+
+    values = tuple(range(len(FIELD_NAMES)))
+    with pytest.raises(ValueError):
+        sp.sample_from_values(values[:-1])
+    with pytest.raises(ValueError):
+        sp.sample_from_values((*values, 0))

@@ -74,3 +74,13 @@ def test_lost_states_advance_the_motor_model_by_the_seq_gap():
     a.step(x, sp, seq=11)
     b.step(x, sp, seq=15)               # three states never arrived
     assert b.actuators.applied[0] > a.actuators.applied[0]
+
+
+def test_the_loop_refuses_a_command_the_wire_cannot_carry():
+    from protocol.errors import EncodeError
+
+    loop = loop_for(0)
+    sp = Hold(np.array([0.0, 0.0, -2.0])).sample(0.0)
+    assert loop.step(np.zeros(12), sp, seq=1, command="arm").command == "arm"
+    with pytest.raises(EncodeError):
+        loop.step(np.zeros(12), sp, seq=2, command="launch")
