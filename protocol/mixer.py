@@ -76,7 +76,7 @@ class Mixer:
         """:meth:`allocate`, with the rotor speeds squared also as a list of floats (what the
         per-cycle pulse computation reads)."""
         w = np.asarray(wrench, dtype=float)
-        full = self.inverse @ w
+        full = self.inverse.dot(w)  # the very BLAS product of ``@``, half its call overhead
         values = full.tolist()
         least, most = _min_max(values)
         if least >= 0.0 and most <= self.omega_sq_max:

@@ -109,7 +109,8 @@ class LqrController:
                 e.extend([a - b for a, b in zip(_floats(w_applied), ref_u, strict=True)])
         err = self._err
         err[:] = e
-        u = ref.u - self._k @ err
+        # ndarray.dot: the very BLAS product of ``@`` at half its call overhead
+        u = ref.u - self._k.dot(err)
         if self._k_int is not None:
             world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
             # integrate only near the reference: far away the proportional path does the work,

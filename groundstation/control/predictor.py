@@ -87,7 +87,8 @@ class StatePredictor:
         local[YAW] = 0.0
         if self.n_act:
             local = np.concatenate([local, np.asarray(applied, float) - self.u_eq])
-        ahead = self._a @ local + self._b @ (cmd - self.u_eq)
+        # ndarray.dot: the very BLAS products of ``@`` at half their call overhead
+        ahead = self._a.dot(local) + self._b.dot(cmd - self.u_eq)
         out = ahead[:N_STATES].copy()
         out[X], out[Y] = c * ahead[X] - s * ahead[Y], s * ahead[X] + c * ahead[Y]
         out[YAW] = yaw + ahead[YAW]
