@@ -46,16 +46,19 @@ class FlightMetrics:
     pulses once per control cycle, and the raw GNSS fixes as they reach the filter."""
 
     def __init__(self):
+        # flat lists of Python numbers, one row after another (``arrays`` reshapes them): an
+        # append or extend a cycle, and one cheap conversion of a flat list at the end
         self._t_us: list[int] = []
-        self._pos: list[list[float]] = []
-        self._ref: list[list[float]] = []
-        self._view: list[list[float]] = []
-        self._true12: list[list[float]] = []
-        self._est12: list[list[float]] = []
+        self._pos: list[float] = []
+        self._ref: list[float] = []
+        self._view: list[float] = []
+        self._true12: list[float] = []
+        self._est12: list[float] = []
         self._tilt: list[float] = []
-        self._pwm: list[tuple[int, ...]] = []
-        self._cmd: list[list[float]] = []
-        self._fix_err_ne: list[list[float]] = []
+        self._pwm: list[int] = []
+        self._cmd: list[float] = []
+        self._cmd_width = 0
+        self._fix_err_ne: list[float] = []
 
     def record(self, t_us: int, true_state12: np.ndarray, ref_pos_ned_m, pwm_us,
                actuator_cmd, *, view_state12=None, est_report=None) -> None:
@@ -64,35 +67,38 @@ class FlightMetrics:
         # plain lists of floats: this runs every control cycle
         true12 = true_state12.tolist()
         self._t_us.append(t_us)
-        self._pos.append(true12[9:12])
-        self._ref.append(ref_pos_ned_m.tolist())
-        view = true12 if view_state12 is None else view_state12.tolist()
-        self._view.append(view[9:12])
+        self._pos += true12[9:12]
+        self._ref += ref_pos_ned_m if type(ref_pos_ned_m) is list else ref_pos_ned_m.tolist()
+        self._view += true12[9:12] if view_state12 is None else view_state12.tolist()[9:12]
         if est_report is not None:
             r = est_report
-            self._true12.append(true12)
-            self._est12.append([r.roll_rad, r.pitch_rad, r.yaw_rad, r.p_rad_s, r.q_rad_s,
-                                r.r_rad_s, r.u_m_s, r.v_m_s, r.w_m_s, r.x_m, r.y_m, r.z_m])
+            self._true12 += true12
+            self._est12 += (r.roll_rad, r.pitch_rad, r.yaw_rad, r.p_rad_s, r.q_rad_s,
+                            r.r_rad_s, r.u_m_s, r.v_m_s, r.w_m_s, r.x_m, r.y_m, r.z_m)
         # max(-1, min(1, c)) by the builtins' comparisons, without their call overhead
         c = math.cos(true12[0]) * math.cos(true12[1])
         c = c if c < 1.0 else 1.0
         self._tilt.append(math.acos(c if c > -1.0 else -1.0))
-        self._pwm.append(pwm_us)
-        self._cmd.append(actuator_cmd.tolist())
+        self._pwm += pwm_us
+        cmd = actuator_cmd.tolist()
+        self._cmd_width = len(cmd)
+        self._cmd += cmd
 
     def record_fix(self, t_fix_us: int, fix_ned_m, true_pos_ned_m) -> None:
         """A GNSS fix as the armed filter got it (NED from the arming origin) and the truth at
         the instant it describes."""
-        self._fix_err_ne.append([float(fix_ned_m[0] - true_pos_ned_m[0]),
-                                 float(fix_ned_m[1] - true_pos_ned_m[1])])
+        self._fix_err_ne += (float(fix_ned_m[0] - true_pos_ned_m[0]),
+                             float(fix_ned_m[1] - true_pos_ned_m[1]))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {"t_s": np.array(self._t_us) / 1e6, "pos": np.array(self._pos),
-                "ref": np.array(self._ref), "view_pos": np.array(self._view),
-                "true12": np.array(self._true12), "est12": np.array(self._est12),
-                "fix_err_ne": np.array(self._fix_err_ne),
-                "tilt_rad": np.array(self._tilt), "pwm": np.array(self._pwm),
-                "cmd": np.array(self._cmd)}
+        n = len(self._t_us)
+        return {"t_s": np.array(self._t_us) / 1e6, "pos": _rows(self._pos, 3),
+                "ref": _rows(self._ref, 3), "view_pos": _rows(self._view, 3),
+                "true12": _rows(self._true12, 12), "est12": _rows(self._est12, 12),
+                "fix_err_ne": _rows(self._fix_err_ne, 2),
+                "tilt_rad": np.array(self._tilt),
+                "pwm": _rows(self._pwm, len(self._pwm) // n if n else 0),
+                "cmd": _rows(self._cmd, self._cmd_width)}
 
     def summary(self, *, target_ned_m, settle_from_s: float | None,
                 step_axis: int | None = None, step_m: float = 0.0) -> dict:
@@ -118,6 +124,14 @@ class FlightMetrics:
             out["est_rmse"] = estimation_figures(a["t_s"], a["est12"], a["true12"],
                                                  a["fix_err_ne"])
         return out
+
+
+def _rows(flat: list, width: int) -> np.ndarray:
+    """A flat list of rows of ``width`` as an (n, width) array; no rows: an empty 1-D array
+    (what ``np.array([])`` gave when the rows were lists)."""
+    if not flat:
+        return np.array([])
+    return np.array(flat).reshape(-1, width)
 
 
 def tracking_figures(t_s, pos, ref, *, target_ned_m, settle_from_s: float | None,
