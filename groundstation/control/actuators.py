@@ -47,9 +47,9 @@ class ActuatorModel:
         """The wrench the motors produce now, (4,)."""
         return np.array(self.applied_list)
 
-    def in_effect(self) -> np.ndarray:
-        """The command the motors follow until the one computed now takes effect, (4,)."""
-        return np.array(self._pending[0] if self._delay else self.applied_list)
+    def in_effect(self) -> list[float]:
+        """The command the motors follow until the one computed now takes effect (4 floats)."""
+        return self._pending[0] if self._delay else self.applied_list
 
     def advance(self, command_wrench) -> None:
         """One period passes; ``command_wrench`` (4 floats or an array) is the command just

@@ -17,6 +17,7 @@ from protocol.mixer import actuation_for
 from protocol.preset import VehicleParams
 from protocol.state_vector import YAW, X, Y, Z
 
+from .floats import as_floats
 from .lqr import LqrDesign
 from .reference import Reference
 
@@ -64,7 +65,7 @@ class LqrController:
 
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
         """x - x_ref with yaw wrapped and x, y rotated into the current heading frame."""
-        return np.array(self._errors(_floats(x), self._reference_lists(ref)[0]))
+        return np.array(self._errors(as_floats(x), self._reference_lists(ref)[0]))
 
     def _reference_lists(self, ref: Reference) -> tuple[list[float], list[float]]:
         # a held setpoint gives the same reference every cycle: convert it once
@@ -101,12 +102,12 @@ class LqrController:
         design without actuator states ignores it.
         """
         ref_x, ref_u = self._reference_lists(ref)
-        e = self._errors(_floats(x), ref_x)
+        e = self._errors(as_floats(x), ref_x)
         if self._has_act:
             if w_applied is None:
                 e.extend((0.0, 0.0, 0.0, 0.0))
             else:
-                e.extend([a - b for a, b in zip(_floats(w_applied), ref_u, strict=True)])
+                e.extend([a - b for a, b in zip(as_floats(w_applied), ref_u, strict=True)])
         err = self._err
         err[:] = e
         # ndarray.dot: the very BLAS product of ``@`` at half its call overhead
@@ -129,11 +130,4 @@ class LqrController:
         pwm, self.realised_wrench, self.saturated = self.actuation.realise(
             self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
         return pwm
-
-
-def _floats(v) -> list[float]:
-    """``v`` (an array or a sequence) as a list of Python floats."""
-    if type(v) is list:
-        return v
-    return v.tolist() if type(v) is np.ndarray else [float(a) for a in v]
 

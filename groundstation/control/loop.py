@@ -89,7 +89,7 @@ class ControlLoop:
         actuators = self.actuators
         applied = actuators.applied_list
         if self.predictor is not None:
-            x, applied = self.predictor.predict(x, actuators.in_effect(), actuators.applied)
+            x, applied = self.predictor.predict(x, actuators.in_effect(), applied)
         pwm = self.controller.pwm(x, self.reference_for(setpoint), self.dt_s,
                                   w_applied=applied)
         self.last_pwm_us = pwm

@@ -21,6 +21,7 @@ from protocol.state_vector import N_STATES, YAW, X, Y
 from protocol.wire_format import WireFormat
 
 from .discretise import zoh
+from .floats import as_floats
 from .linearise import LinearModel
 
 #: nRF24L01+ standby-to-TX settling and TX/RX turnaround (datasheet), µs.
@@ -67,30 +68,43 @@ class StatePredictor:
             self._a, self._b = np.eye(n), np.zeros((n, 4))
         else:
             self._a, self._b = zoh(model.A, model.B, self.delay_s)
+        # the products' operands, filled in place every cycle (no array built per cycle)
+        self._local = np.zeros(n)
+        self._input = np.zeros(4)
+        self._u_eq = np.asarray(self.u_eq, float).tolist()
 
-    def predict(self, x: np.ndarray, command_in_effect: np.ndarray,
-                applied: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, x, command_in_effect, applied=None) -> tuple[np.ndarray, np.ndarray]:
         """(state, applied wrench) ``delay_s`` after now.
 
-        ``command_in_effect`` drives the prediction; ``applied`` (the actuator states now) is
-        needed only when the model has actuator states.
+        ``command_in_effect`` (4 floats or an array) drives the prediction; ``applied`` (the
+        actuator states now) is needed only when the model has actuator states.
         """
-        x = np.asarray(x, float)
-        cmd = np.asarray(command_in_effect, float)
         if self.delay_s <= 0.0:
-            return x, cmd if applied is None else np.asarray(applied, float)
-        yaw = float(x[YAW])
+            cmd = np.asarray(command_in_effect, float)
+            return (np.asarray(x, float),
+                    cmd if applied is None else np.asarray(applied, float))
+        # scalar arithmetic on Python floats around the two matrix products: this runs every
+        # cycle, and the rotations cost less as floats than as numpy calls (the same IEEE
+        # operations, so the same bits)
+        xs = as_floats(x)
+        u_eq = self._u_eq
+        yaw = xs[YAW]
         c, s = math.cos(yaw), math.sin(yaw)
-        local = x.copy()
+        local = list(xs)
         # heading frame: x, y along the current heading, yaw measured from it
-        local[X], local[Y] = c * x[X] + s * x[Y], -s * x[X] + c * x[Y]
+        local[X], local[Y] = c * xs[X] + s * xs[Y], -s * xs[X] + c * xs[Y]
         local[YAW] = 0.0
         if self.n_act:
-            local = np.concatenate([local, np.asarray(applied, float) - self.u_eq])
+            local += [a - u for a, u in zip(as_floats(applied), u_eq, strict=True)]
+        self._local[:] = local
+        cmd = as_floats(command_in_effect)
+        self._input[:] = [a - u for a, u in zip(cmd, u_eq, strict=True)]
         # ndarray.dot: the very BLAS products of ``@`` at half their call overhead
-        ahead = self._a.dot(local) + self._b.dot(cmd - self.u_eq)
-        out = ahead[:N_STATES].copy()
+        ahead = (self._a.dot(self._local) + self._b.dot(self._input)).tolist()
+        out = ahead[:N_STATES]
         out[X], out[Y] = c * ahead[X] - s * ahead[Y], s * ahead[X] + c * ahead[Y]
         out[YAW] = yaw + ahead[YAW]
-        w_ahead = ahead[N_STATES:] + self.u_eq if self.n_act else cmd
-        return out, w_ahead
+        w_ahead = ([a + u for a, u in zip(ahead[N_STATES:], u_eq, strict=True)] if self.n_act
+                   else cmd)
+        return np.array(out), np.array(w_ahead)
+
