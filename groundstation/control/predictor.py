@@ -73,16 +73,16 @@ class StatePredictor:
         self._input = np.zeros(4)
         self._u_eq = np.asarray(self.u_eq, float).tolist()
 
-    def predict(self, x, command_in_effect, applied=None) -> tuple[np.ndarray, np.ndarray]:
-        """(state, applied wrench) ``delay_s`` after now.
+    def predict(self, x, command_in_effect, applied=None) -> tuple[list[float], list[float]]:
+        """(state, applied wrench) ``delay_s`` after now, as lists of floats (what the
+        controller takes).
 
         ``command_in_effect`` (4 floats or an array) drives the prediction; ``applied`` (the
         actuator states now) is needed only when the model has actuator states.
         """
         if self.delay_s <= 0.0:
-            cmd = np.asarray(command_in_effect, float)
-            return (np.asarray(x, float),
-                    cmd if applied is None else np.asarray(applied, float))
+            return (list(as_floats(x)),
+                    list(as_floats(command_in_effect if applied is None else applied)))
         # scalar arithmetic on Python floats around the two matrix products: this runs every
         # cycle, and the rotations cost less as floats than as numpy calls (the same IEEE
         # operations, so the same bits)
@@ -106,5 +106,5 @@ class StatePredictor:
         out[YAW] = yaw + ahead[YAW]
         w_ahead = ([a + u for a, u in zip(ahead[N_STATES:], u_eq, strict=True)] if self.n_act
                    else cmd)
-        return np.array(out), np.array(w_ahead)
+        return out, list(w_ahead)
 
