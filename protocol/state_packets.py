@@ -85,29 +85,46 @@ def _encode_binary(s: StateSample) -> tuple[bytes, bytes]:
     return fast if fast is not None else _encode_binary_checked(s)
 
 
+def _encode_binary_values(values) -> tuple[bytes, bytes]:
+    """:func:`_encode_binary` of the sample whose field values these are (FIELD_NAMES order),
+    building the sample only if the checked path needs it."""
+    fast = _pack_binary(*values)
+    return fast if fast is not None else _encode_binary_checked(sample_from_values(values))
+
+
 #: ``math.degrees`` is ``x * (180.0 / pi)`` in one double multiply: inlined it is the same bits
 _DEG_PER_RAD = 180.0 / math.pi
 
 
 def _encode_binary_fast(s: StateSample) -> tuple[bytes, bytes] | None:
     try:
-        seq = s.seq & 0xFF
-        t_ms = s.t_ms & 0xFFFF
-        armed, failsafe, fix, est_ok = s.armed, s.failsafe, s.gnss_fix, s.estimator_ok
+        return _pack_binary(s.seq, s.t_ms, s.roll_rad, s.pitch_rad, s.yaw_rad, s.p_rad_s,
+                            s.q_rad_s, s.r_rad_s, s.u_m_s, s.v_m_s, s.w_m_s, s.x_m, s.y_m,
+                            s.z_m, s.vbat_v, s.armed, s.failsafe, s.gnss_fix, s.estimator_ok)
+    except AttributeError:
+        return None
+
+
+def _pack_binary(seq, t_ms, roll_rad, pitch_rad, yaw_rad, p_rad_s, q_rad_s, r_rad_s, u_m_s,
+                 v_m_s, w_m_s, x_m, y_m, z_m, vbat_v, armed, failsafe, fix,
+                 est_ok) -> tuple[bytes, bytes] | None:
+    """The two packets of these field values, or None where the checked path must decide."""
+    try:
         if armed is None or failsafe is None or fix is None or est_ok is None \
-                or type(s.seq) is bool or type(s.t_ms) is bool:
+                or type(seq) is bool or type(t_ms) is bool:
             return None
+        seq &= 0xFF
+        t_ms &= 0xFFFF
         status = bool(armed) | bool(failsafe) << 1 | bool(fix) << 2 | bool(est_ok) << 3
         k, rem = _DEG_PER_RAD, math.remainder
-        roll = round(rem(s.roll_rad * k, 360.0) * 100.0)
-        pitch = round(rem(s.pitch_rad * k, 360.0) * 100.0)
-        yaw = round(rem(s.yaw_rad * k, 360.0) * 100.0)
-        p, q, r = (round(s.p_rad_s * k * 10.0), round(s.q_rad_s * k * 10.0),
-                   round(s.r_rad_s * k * 10.0))
-        u, v, w = round(s.u_m_s * 1000.0), round(s.v_m_s * 1000.0), round(s.w_m_s * 1000.0)
-        x, y, z = round(s.x_m * 1000.0), round(s.y_m * 1000.0), round(s.z_m * 1000.0)
-        vbat = round(s.vbat_v * 1000.0)
-    except (TypeError, ValueError, OverflowError, AttributeError):
+        roll = round(rem(roll_rad * k, 360.0) * 100.0)
+        pitch = round(rem(pitch_rad * k, 360.0) * 100.0)
+        yaw = round(rem(yaw_rad * k, 360.0) * 100.0)
+        p, q, r = round(p_rad_s * k * 10.0), round(q_rad_s * k * 10.0), round(r_rad_s * k * 10.0)
+        u, v, w = round(u_m_s * 1000.0), round(v_m_s * 1000.0), round(w_m_s * 1000.0)
+        x, y, z = round(x_m * 1000.0), round(y_m * 1000.0), round(z_m * 1000.0)
+        vbat = round(vbat_v * 1000.0)
+    except (TypeError, ValueError, OverflowError):
         return None  # None, NaN or inf somewhere: the checked path explains or saturates
     lo16, hi16 = _I16
     lo32, hi32 = _I32
@@ -182,7 +199,7 @@ def _decode_state_binary(l_packet: bytes, q_packet: bytes) -> StateSample:
 #: The codec of each wire format: a new format is one entry here (and one in WireFormat).
 STATE_CODECS: Mapping[WireFormat, StateCodec] = MappingProxyType({
     WireFormat.BINARY: StateCodec(_encode_binary, _decode_l_binary, _decode_q_binary,
-                                  _decode_state_binary),
+                                  _decode_state_binary, _encode_binary_values),
     WireFormat.ASCII: ASCII_CODEC,
 })
 
@@ -236,6 +253,24 @@ def encode_state(sample: StateSample,
     except (KeyError, TypeError):
         _unknown_format(fmt, EncodeError)
     return codec.encode(sample)
+
+
+def encode_state_values(values, fmt: WireFormat | str = WireFormat.BINARY
+                        ) -> tuple[bytes, bytes]:
+    """:func:`encode_state` of the sample whose field values ``values`` are, in
+    :data:`~protocol.state_sample.FIELD_NAMES` order (a simulated drone's report: no
+    intermediate :class:`StateSample` where the format does not need one).
+
+    Raises
+    ------
+    EncodeError
+        As :func:`encode_state`.
+    """
+    try:
+        codec = STATE_CODECS[fmt]
+    except (KeyError, TypeError):
+        _unknown_format(fmt, EncodeError)
+    return codec.encode_values(values)
 
 
 def decode_state(l_packet: bytes, q_packet: bytes,

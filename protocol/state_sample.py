@@ -129,9 +129,20 @@ class StateCodec:
         ``decode_l(data) -> dict``: the :class:`StateSample` fields one packet carries.
     decode : callable
         ``decode(l_packet, q_packet) -> StateSample``: one cycle's pair.
+    encode_values : callable, optional
+        ``encode_values(values) -> (L, Q)``: ``encode`` of the sample whose field values these
+        are (:data:`FIELD_NAMES` order), without building it where the format can; by default
+        the sample is built and encoded.
     """
 
     encode: Callable[[StateSample], tuple[bytes, bytes]]
     decode_l: Callable[[bytes], dict]
     decode_q: Callable[[bytes], dict]
     decode: Callable[[bytes, bytes], StateSample]
+    encode_values: Callable[[tuple], tuple[bytes, bytes]] | None = None
+
+    def __post_init__(self):
+        if self.encode_values is None:
+            encode = self.encode
+            object.__setattr__(self, "encode_values",
+                               lambda values: encode(sample_from_values(values)))

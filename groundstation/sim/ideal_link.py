@@ -17,7 +17,7 @@ from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
 from protocol.errors import DecodeError
 from protocol.pwm import PWM_CODECS, PwmCommand
-from protocol.state_packets import STATE_CODECS, StateSample, sample_from_values
+from protocol.state_packets import STATE_CODECS
 from protocol.wire_format import WireFormat
 
 from ..events import PeerSeen
@@ -26,14 +26,14 @@ from ..links.base import LinkHealth, LinkListener, LinkStatus, NullListener
 RATE_WINDOW_US = 1_000_000
 
 
-def sample_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) -> StateSample:
-    """The drone's report when its state source is the plant itself (no sensors).
+def values_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) -> tuple:
+    """The drone's report when its state source is the plant itself (no sensors), as the
+    :class:`~protocol.state_sample.StateSample` field values (FIELD_NAMES order).
 
     Honestly named: this is what a perfect estimator would report, quantised only by the wire.
     """
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
-    return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
-                               plant.battery_v, armed, False, True, True))
+    return (seq & 0xFF, (t_us // 1000) & 0xFFFF, *x, plant.battery_v, armed, False, True, True)
 
 
 class Handover:
@@ -83,16 +83,16 @@ class IdealVehicle:
         self.esc_pwm_us: tuple[int, ...] | None = None
         self._off = tuple(plant.actuation.motors_off_pwm().tolist())
         # the codecs of the link's format, looked up once (they run every cycle)
-        self._encode_state = STATE_CODECS[link.fmt].encode
+        self._encode_state = STATE_CODECS[link.fmt].encode_values
         self._decode_pwm = PWM_CODECS[link.fmt.pwm_format].decode
         link.vehicle = self
         scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
                         name="ideal-link-cycle")
 
     def _cycle(self, now_us: int) -> None:
-        sample = sample_from_truth(self.plant, self.seq, now_us, armed=self.armed)
+        values = values_from_truth(self.plant, self.seq, now_us, armed=self.armed)
         self.seq += 1
-        self.link.deliver(*self._encode_state(sample), now_us)
+        self.link.deliver(*self._encode_state(values), now_us)
 
     def apply(self, payload: bytes) -> None:
         cmd = self._decode_pwm(payload, None)

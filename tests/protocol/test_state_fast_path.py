@@ -73,3 +73,19 @@ def test_a_sample_needs_every_field_value():
         sp.sample_from_values(values[:-1])
     with pytest.raises(ValueError):
         sp.sample_from_values((*values, 0))
+
+
+@settings(max_examples=300, deadline=None)
+@given(samples(), st.sampled_from(["binary", "ascii"]))
+def test_encoding_a_samples_values_is_encoding_the_sample(sample, fmt):
+    values = tuple(getattr(sample, name) for name in FIELD_NAMES)
+    try:
+        expected = sp.encode_state(sample, fmt)
+    except sp.EncodeError as exc:
+        try:
+            sp.encode_state_values(values, fmt)
+        except sp.EncodeError as again:
+            assert str(again) == str(exc)
+            return
+        raise AssertionError("the values encoded where the sample did not") from None
+    assert sp.encode_state_values(values, fmt) == expected
