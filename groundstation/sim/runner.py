@@ -29,6 +29,7 @@ from .metrics import FlightMetrics
 from .scenarios import Scenario, build_scenario
 
 CONTROLLERS = tuple(CONTROLLER_DESIGNS)
+_NOT_YET = object()
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,8 @@ class ScenarioRun:
         self.vehicle = self.flight.opened.vehicle
         self.plant = self.vehicle.plant
         self.metrics = FlightMetrics()
+        self._ref: object = _NOT_YET  # the reference last recorded, and its position
+        self._ref_pos: list[float] = []
         self._source = self.vehicle.state_source
         if self._source is not None and options.estimator != "truth":
             self._source.fix_listener = self.metrics.record_fix
@@ -103,7 +106,11 @@ class ScenarioRun:
     def _record(self, now_us: int) -> None:
         loop = self.session.autopilot.loop
         ref = loop.last_reference
-        ref_pos = ref.pos_ned_m if ref is not None else self.scenario.target_ned_m
+        if ref is not self._ref:  # a held setpoint's reference is one object: convert it once
+            self._ref = ref
+            self._ref_pos = (ref.pos_ned_m if ref is not None
+                             else self.scenario.target_ned_m).tolist()
+        ref_pos = self._ref_pos
         # the drone's report describes this very microsecond (its IMU ticks on the same grid)
         est = self._source.read(now_us) if self._source is not None else None
         plant = self.plant
