@@ -69,18 +69,30 @@ class Mixer:
         saturated : bool
             True when the wrench could not be met exactly.
         """
+        omega_sq, _, saturated = self.allocate_values(wrench)
+        return omega_sq, saturated
+
+    def allocate_values(self, wrench) -> tuple[np.ndarray, list[float], bool]:
+        """:meth:`allocate`, with the rotor speeds squared also as a list of floats (what the
+        per-cycle pulse computation reads)."""
         w = np.asarray(wrench, dtype=float)
-        lo, hi = 0.0, self.omega_sq_max
-        full = self.inverse @ w
+        full = self.inverse.dot(w)  # the very BLAS product of ``@``, half its call overhead
         values = full.tolist()
-        if min(values) >= lo and max(values) <= hi:
-            return full, False
+        least, most = _min_max(values)
+        if least >= 0.0 and most <= self.omega_sq_max:
+            return full, values, False
+        omega_sq = self._saturate(w, full)
+        return omega_sq, omega_sq.tolist(), True
+
+    def _saturate(self, w: np.ndarray, full: np.ndarray) -> np.ndarray:
+        """The allocation within [0, omega_sq_max] when ``full`` (the exact one) is not."""
+        lo, hi = 0.0, self.omega_sq_max
         # 1. drop as little yaw as needed
         no_yaw = full - self._yaw_col * w[3]
         if no_yaw.min() >= lo and no_yaw.max() <= hi:
             k = _largest_fraction(no_yaw, self._yaw_col * w[3], lo, hi)
             # clip only removes round-off here (k already keeps every rotor inside)
-            return np.clip(no_yaw + k * self._yaw_col * w[3], lo, hi), True
+            return np.clip(no_yaw + k * self._yaw_col * w[3], lo, hi)
         # 2. shift collective thrust to fit roll/pitch; 3. scale roll/pitch if the spread is too big
         spread = no_yaw.max() - no_yaw.min()
         if spread > hi - lo:
@@ -91,7 +103,26 @@ class Mixer:
             no_yaw = no_yaw + ones * (lo - no_yaw.min())
         if no_yaw.max() > hi:
             no_yaw = no_yaw - ones * (no_yaw.max() - hi)
-        return np.clip(no_yaw, lo, hi), True
+        return np.clip(no_yaw, lo, hi)
+
+
+def _min_max(values: list[float]) -> tuple[float, float]:
+    """``(min(values), max(values))`` by the builtins' very comparisons (the first NaN-free
+    answer is the same), in one pass and without their call overhead (every cycle)."""
+    least = most = values[0]
+    for v in values:
+        if v < least:
+            least = v
+        if v > most:
+            most = v
+    return least, most
+
+
+def clamp(value: float, lo: float, hi: float) -> float:
+    """``min(max(value, lo), hi)`` by the builtins' very comparisons, a fraction of their
+    cost (the per-cycle pulse maps call it)."""
+    value = lo if lo > value else value
+    return hi if hi < value else value
 
 
 def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
@@ -183,22 +214,34 @@ class RotorActuation(Actuation):
         self._top_rad_s = m.omega_max_rad_s * m.gain
 
     def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
-        omega_sq, saturated = self.mixer.allocate(wrench)
-        top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
+        omega_sq, values, saturated = self.mixer.allocate_values(wrench)
+        top, lo, span, sqrt = self._top_rad_s, self.pwm_min_us, self._span_us, math.sqrt
         # scalar code: the control loop calls this every cycle
-        pwm = tuple(round(lo + min(max(math.sqrt(v) / top, 0.0), 1.0) * span)
-                    for v in omega_sq.tolist())
+        pulses = []
+        for v in values:
+            # min(max(f, 0.0), 1.0) by the builtins' very comparisons, without their calls
+            f = sqrt(v) / top
+            f = 0.0 if 0.0 > f else f
+            pulses.append(round(lo + (1.0 if 1.0 < f else f) * span))
+        pwm = tuple(pulses)
         produced = self.mixer.matrix @ omega_sq if saturated else np.asarray(wrench, float)
         return pwm, produced, saturated
 
     def pwm_from_command(self, command) -> tuple[int, ...]:
         # scalar code: four elements are far cheaper as floats than as numpy calls (hot loop)
         top, lo, span = self._top_rad_s, self.pwm_min_us, self._span_us
-        return tuple(round(lo + min(max(om / top, 0.0), 1.0) * span) for om in command)
+        return tuple([round(lo + clamp(om / top, 0.0, 1.0) * span) for om in command])
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span, top = self.pwm_min_us, self.pwm_max_us, self._span_us, self._top_rad_s
-        return [(min(max(float(p), lo), hi) - lo) / span * top for p in pwm_us]
+        command = []
+        for p in pwm_us:
+            # min(max(v, lo), hi) by the builtins' very comparisons (the plant applies this
+            # every cycle)
+            v = float(p)
+            v = lo if lo > v else v
+            command.append(((hi if hi < v else v) - lo) / span * top)
+        return command
 
     def command_from_wrench(self, wrench) -> np.ndarray:
         """Rotor speeds (rad/s) of the allocation: no rotor below zero or above its top."""
@@ -239,7 +282,7 @@ class WrenchActuation(Actuation):
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
-        frac = [(min(max(float(p), lo), hi) - lo) / span for p in pwm_us]
+        frac = [(clamp(float(p), lo, hi) - lo) / span for p in pwm_us]
         wmax = self._wrench_max.tolist()
         return [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
                                       for f, w in zip(frac[1:], wmax[1:], strict=True)]

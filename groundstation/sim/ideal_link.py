@@ -9,14 +9,15 @@ failsafe), so controller problems show up apart from link ones.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar
 
 from firmware_sim.plant import Plant
 from firmware_sim.scheduler import Scheduler
 from protocol.errors import DecodeError
-from protocol.pwm import PwmCommand, decode_pwm, encode_pwm
-from protocol.state_packets import StateSample, decode_state, encode_state, sample_from_values
+from protocol.pwm import PWM_CODECS, PwmCommand
+from protocol.state_packets import STATE_CODECS
 from protocol.wire_format import WireFormat
 
 from ..events import PeerSeen
@@ -25,14 +26,35 @@ from ..links.base import LinkHealth, LinkListener, LinkStatus, NullListener
 RATE_WINDOW_US = 1_000_000
 
 
-def sample_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) -> StateSample:
-    """The drone's report when its state source is the plant itself (no sensors).
+def values_from_truth(plant: Plant, seq: int, t_us: int, *, armed: bool = True) -> tuple:
+    """The drone's report when its state source is the plant itself (no sensors), as the
+    :class:`~protocol.state_sample.StateSample` field values (FIELD_NAMES order).
 
     Honestly named: this is what a perfect estimator would report, quantised only by the wire.
     """
     x = plant.x[:12].tolist()  # Python floats: cheaper to round and pack than numpy scalars
-    return sample_from_values((seq & 0xFF, (t_us // 1000) & 0xFFFF, *x,
-                               plant.battery_v, armed, False, True, True))
+    return (seq & 0xFF, (t_us // 1000) & 0xFFFF, *x, plant.battery_v, armed, False, True, True)
+
+
+class Handover:
+    """Where the ideal link's bytes land: it calls the ground station's poll at once, inside
+    the drone's own event.
+
+    A kernel signal would wake the poll in an event of its own at the same microsecond, run
+    next whatever else is due (nothing else is between the two), so calling it directly
+    changes what a cycle costs, never what it does.
+    """
+
+    def __init__(self):
+        self._polls: list[Callable[[int], object]] = []
+
+    def connect(self, poll: Callable[[int], object]) -> None:
+        """Call ``poll(now_us)`` whenever bytes land."""
+        self._polls.append(poll)
+
+    def ring(self, now_us: int) -> None:
+        for poll in self._polls:
+            poll(now_us)
 
 
 @dataclass(frozen=True)
@@ -60,17 +82,20 @@ class IdealVehicle:
         self.seq = 0
         self.esc_pwm_us: tuple[int, ...] | None = None
         self._off = tuple(plant.actuation.motors_off_pwm().tolist())
+        # the codecs of the link's format, looked up once (they run every cycle)
+        self._encode_state = STATE_CODECS[link.fmt].encode_values
+        self._decode_pwm = PWM_CODECS[link.fmt.pwm_format].decode
         link.vehicle = self
         scheduler.every(plant.params.rates.mcu_period_us, self._cycle, priority=10,
                         name="ideal-link-cycle")
 
     def _cycle(self, now_us: int) -> None:
-        sample = sample_from_truth(self.plant, self.seq, now_us, armed=self.armed)
+        values = values_from_truth(self.plant, self.seq, now_us, armed=self.armed)
         self.seq += 1
-        self.link.deliver(*encode_state(sample, self.link.fmt), now_us)
+        self.link.deliver(*self._encode_state(values), now_us)
 
     def apply(self, payload: bytes) -> None:
-        cmd = decode_pwm(payload, self.link.fmt.pwm_format)
+        cmd = self._decode_pwm(payload, None)
         if cmd.command == "arm":
             self.armed = True
         elif cmd.command in ("disarm", "kill"):
@@ -85,16 +110,23 @@ class IdealLink:
 
     Parameters
     ----------
-    scheduler : Scheduler
-        Its :attr:`arrival` signal fires when the drone's bytes land.
     fmt : WireFormat or str
+
+    Attributes
+    ----------
+    arrival : Handover
+        Rings when the drone's bytes land.
     """
 
     lost = False
 
-    def __init__(self, scheduler: Scheduler, *, fmt: WireFormat | str = WireFormat.BINARY):
+    def __init__(self, *, fmt: WireFormat | str = WireFormat.BINARY):
         self.fmt = WireFormat(fmt)
-        self.arrival = scheduler.signal("ideal.arrival")
+        self.arrival = Handover()
+        self._carries_command = self.fmt.carries_command
+        # the codecs of the format, looked up once (they run every cycle)
+        self._decode_state = STATE_CODECS[self.fmt].decode
+        self._encode_pwm = PWM_CODECS[self.fmt.pwm_format].encode
         self.listener: LinkListener = NullListener()
         self.vehicle: IdealVehicle | None = None
         self.sent = self.states = self.bad_states = 0
@@ -109,14 +141,14 @@ class IdealLink:
     def deliver(self, l_pkt: bytes, q_pkt: bytes, now_us: int) -> None:
         """The drone's packets of one cycle land (called by the vehicle side)."""
         self._inbox.append((l_pkt, q_pkt))
-        self.arrival.fire()
+        self.arrival.ring(now_us)
 
     def poll(self, now_us: int) -> None:
         inbox = self._inbox
         while inbox:
             l_pkt, q_pkt = inbox.popleft()
             try:
-                sample = decode_state(l_pkt, q_pkt, self.fmt)
+                sample = self._decode_state(l_pkt, q_pkt)
             except DecodeError:
                 self.bad_states += 1
                 continue
@@ -129,9 +161,9 @@ class IdealLink:
             self.listener.on_state(sample, now_us)
 
     def send(self, command: PwmCommand, now_us: int) -> bool:
-        if not self.fmt.carries_command and command.command != "none":
+        if not self._carries_command and command.command != "none":
             command = PwmCommand(command.seq, command.pwm_us)
-        self.vehicle.apply(encode_pwm(command, self.fmt.pwm_format))
+        self.vehicle.apply(self._encode_pwm(command, None, None))
         self.sent += 1
         return True
 
