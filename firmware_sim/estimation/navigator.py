@@ -23,12 +23,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_sim.sensors.bmp280 import Bmp280Reading
-from firmware_sim.sensors.bno055 import Bno055Reading, ImuFrd, to_frd
+from firmware_sim.sensors.bno055 import Bno055Reading, frd_floats
+from protocol.frames import rot_body_to_ned
 from firmware_sim.sensors.gnss import GnssReading
 
 from .kf_designs import KfDesign, zoh_design
 from .nav_origin import NavOrigin, OriginCollector
-from .position_kf import PositionEstimate, PositionKf, body_velocity_frd
+from .position_kf import PositionEstimate, PositionKf, body_from_ned
 from .rate_filter import RateFilter
 
 
@@ -62,7 +63,8 @@ class Navigator:
         self._rates = RateFilter(self.config.rate_cutoff_hz, self.config.imu_rate_hz)
         self._collector = OriginCollector()
         self.origin: NavOrigin | None = None
-        self._imu: ImuFrd | None = None
+        self._imu_t_us: int | None = None
+        self._euler_rad = (0.0, 0.0, 0.0)
         self._filtered_rates = (0.0, 0.0, 0.0)
         self.gnss_fix = False
 
@@ -71,14 +73,15 @@ class Navigator:
         return self.origin is not None
 
     def on_imu(self, reading: Bno055Reading) -> None:
-        first = self._imu is None
-        imu = to_frd(reading, self.config.declination_deg)
-        if first:
-            self._rates.reset(imu.rates_frd_rad_s)
-        self._filtered_rates = self._rates.step(*(float(w) for w in imu.rates_frd_rad_s))
-        self._imu = imu
-        if self.armed and imu.t_us > self.kf.t_us:
-            self.kf.predict(imu.accel_ned_m_s2(), imu.t_us)
+        euler, rates, accel = frd_floats(reading, self.config.declination_deg)
+        if self._imu_t_us is None:
+            self._rates.reset(rates)
+        self._filtered_rates = self._rates.step(*rates)
+        self._imu_t_us, self._euler_rad = reading.t_us, euler
+        if self.armed and reading.t_us > self.kf.t_us:
+            # numpy's product, not floats: its summation order is the one the filter was
+            # tuned and pinned with
+            self.kf.predict(rot_body_to_ned(*euler) @ np.array(accel), reading.t_us)
 
     def on_baro(self, reading: Bmp280Reading) -> None:
         if self.armed:
@@ -99,7 +102,7 @@ class Navigator:
     @property
     def ready_to_arm(self) -> bool:
         """An IMU sample, a GNSS fix and a pressure have been seen."""
-        return self._imu is not None and self._collector.ready
+        return self._imu_t_us is not None and self._collector.ready
 
     def arm(self) -> NavOrigin:
         """Freeze the origin and start the filter at the last IMU time; RuntimeError if not
@@ -107,7 +110,7 @@ class Navigator:
         if not self.ready_to_arm:
             raise RuntimeError("cannot arm: need an IMU sample, a GNSS fix and a pressure")
         self.origin = self._collector.freeze()
-        self.kf.start(self._imu.t_us)
+        self.kf.start(self._imu_t_us)
         return self.origin
 
     def disarm(self) -> None:
@@ -129,13 +132,11 @@ class Navigator:
 
     def state12(self) -> np.ndarray:
         """[roll pitch yaw p q r u v w x y z]; zeros until the first IMU sample."""
-        out = np.zeros(12)
-        if self._imu is None:
-            return out
-        out[0:3] = self._imu.euler_rad
-        out[3:6] = self._filtered_rates
-        if self.armed:
-            est = self.kf.estimate()
-            out[6:9] = body_velocity_frd(self._imu.euler_rad, est.vel_ned_m_s)
-            out[9:12] = est.pos_ned_m
-        return out
+        if self._imu_t_us is None:
+            return np.zeros(12)
+        if not self.armed:
+            return np.array([*self._euler_rad, *self._filtered_rates, 0.0, 0.0, 0.0,
+                             0.0, 0.0, 0.0])
+        pos, vel = self.kf.position_velocity()
+        return np.array([*self._euler_rad, *self._filtered_rates,
+                         *body_from_ned(self._euler_rad, vel), *pos])

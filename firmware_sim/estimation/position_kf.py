@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from protocol.frames import rot_body_to_ned
 
 from .kalman_step import kf_predict, kf_update
 from .kf_designs import DiscreteModel, KfDesign
@@ -202,6 +201,13 @@ class PositionKf:
         return PositionEstimate(self._t_us, x[0:3].copy(), x[3:6].copy(), bias,
                                 sig[0:3].copy(), sig[3:6].copy())
 
+    def position_velocity(self) -> tuple[list[float], list[float]]:
+        """The estimate's NED position (m) and velocity (m/s) as floats (the per-cycle path of
+        :meth:`estimate`)."""
+        self._require_started()
+        x = self._x[0:6, 0].tolist()
+        return x[0:3], x[3:6]
+
     def healthy(self, now_us: int, gnss_timeout_s: float = 1.0, max_pos_sigma_m: float = 5.0
                 ) -> bool:
         """Started, an accepted GNSS fix within ``gnss_timeout_s``, horizontal sigma bounded
@@ -301,4 +307,19 @@ def _finite_column3(values, what: str) -> np.ndarray:
 
 def body_velocity_frd(euler_rad, vel_ned_m_s) -> np.ndarray:
     """Body velocity u, v, w (m/s) from a NED velocity and the attitude: ``R^T v``."""
-    return rot_body_to_ned(*(float(a) for a in euler_rad)).T @ np.asarray(vel_ned_m_s, float)
+    return np.array(body_from_ned([float(a) for a in euler_rad],
+                                  [float(v) for v in vel_ned_m_s]))
+
+
+def body_from_ned(euler_rad, vec_ned) -> tuple[float, float, float]:
+    """``R(euler)^T v`` on floats (rad in; the unit of ``v`` out), bit for bit numpy's
+    ``rot_body_to_ned(*euler).T @ v``: the same entries, each sum run left to right from 0.0 as
+    that product runs it, zero signs included."""
+    roll, pitch, yaw = euler_rad
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    a, b, c = vec_ned
+    return (0.0 + cp * cy * a + cp * sy * b + -sp * c,
+            0.0 + (sr * sp * cy - cr * sy) * a + (sr * sp * sy + cr * cy) * b + sr * cp * c,
+            0.0 + (cr * sp * cy + sr * sy) * a + (cr * sp * sy - sr * cy) * b + cr * cp * c)

@@ -27,9 +27,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from protocol.frames import BNO055_TO_FRD, rot_body_to_ned, wrap_pi
+from protocol.frames import rot_body_to_ned, wrap_pi
 
-from .noise import GaussMarkov, dt_since, quantise
+from .noise import GaussMarkov, dt_since, quantise_float
 
 if TYPE_CHECKING:  # the truth record is only a type here; no plant import at run time
     from firmware_sim.plant.truth import RigidBodyTruth
@@ -117,11 +117,21 @@ class ImuFrd:
 
 def to_frd(reading: Bno055Reading, declination_deg: float) -> ImuFrd:
     """Convert a raw reading to FRD/SI; true yaw = magnetic heading + declination (east +)."""
+    euler, rates, accel = frd_floats(reading, declination_deg)
+    return ImuFrd(reading.t_us, np.array(euler), np.array(rates), np.array(accel))
+
+
+def frd_floats(reading: Bno055Reading, declination_deg: float
+               ) -> tuple[tuple[float, float, float], ...]:
+    """:func:`to_frd`'s ``(euler_rad, rates_frd_rad_s, lin_accel_frd_m_s2)`` as float triples
+    (the per-sample path).  ``0.0 + x`` and ``0.0 - x`` are what ``BNO055_TO_FRD @ v`` gives,
+    zero signs included."""
     yaw = wrap_pi(math.radians(reading.heading_deg + declination_deg))
-    euler = np.array([math.radians(reading.roll_deg), math.radians(reading.pitch_deg), yaw])
-    rates = BNO055_TO_FRD @ np.radians(reading.gyro_dps)
-    accel = BNO055_TO_FRD @ np.asarray(reading.lin_accel_m_s2, dtype=float)
-    return ImuFrd(reading.t_us, euler, rates, accel)
+    euler = (math.radians(reading.roll_deg), math.radians(reading.pitch_deg), yaw)
+    gx, gy, gz = reading.gyro_dps
+    rates = (0.0 + math.radians(gx), 0.0 - math.radians(gy), 0.0 - math.radians(gz))
+    ax, ay, az = reading.lin_accel_m_s2
+    return euler, rates, (0.0 + ax, 0.0 - ay, 0.0 - az)
 
 
 def _wrap180(deg: float) -> float:
@@ -146,8 +156,8 @@ class Bno055:
                                  rng, 2)
         self._heading = GaussMarkov(math.radians(config.heading_error_deg),
                                     config.heading_error_tau_s, rng, 1)
-        self._gyro_bias_dps = rng.normal(0.0, config.gyro_bias_dps, 3)
-        self._accel_bias = rng.normal(0.0, config.accel_bias_m_s2, 3)
+        self._gyro_bias_dps = tuple(rng.normal(0.0, config.gyro_bias_dps, 3).tolist())
+        self._accel_bias = tuple(rng.normal(0.0, config.accel_bias_m_s2, 3).tolist())
         self._last_t_us: int | None = None
 
     def sample(self, truth: RigidBodyTruth) -> Bno055Reading:
@@ -155,29 +165,54 @@ class Bno055:
         cfg = self.config
         dt_s = dt_since(self._last_t_us, truth.t_us)
         self._last_t_us = truth.t_us
-        tilt = self._tilt.step(dt_s)
-        heading_err = float(self._heading.step(dt_s)[0])
-        roll, pitch, yaw = (float(a) for a in truth.euler_rad)
-        est = (roll + tilt[0], pitch + tilt[1], yaw + heading_err)
-        euler = self._euler_deg(est)
-        gravity_ned = np.array([0.0, 0.0, GRAVITY_M_S2])
-        lin_frd = (np.asarray(truth.specific_force_frd_m_s2, dtype=float)
-                   + rot_body_to_ned(*est).T @ gravity_ned)
-        lin = (BNO055_TO_FRD @ lin_frd + self._accel_bias
-               + self._rng.normal(0.0, cfg.accel_noise_m_s2, 3))
-        lin = np.clip(quantise(lin, cfg.accel_lsb_m_s2), -cfg.accel_range_m_s2,
-                      cfg.accel_range_m_s2)
-        gyro = (BNO055_TO_FRD @ np.degrees(truth.rates_frd_rad_s) + self._gyro_bias_dps
-                + self._rng.normal(0.0, cfg.gyro_noise_dps, 3))
-        gyro = np.clip(quantise(gyro, cfg.gyro_lsb_dps), -cfg.gyro_range_dps, cfg.gyro_range_dps)
-        return Bno055Reading(truth.t_us, *euler, tuple(float(g) for g in gyro),
-                             tuple(float(a) for a in lin))
+        # one call takes the sample's draws in the order the per-quantity calls took them:
+        # tilt, heading, Euler jitter, accelerometer noise, gyro noise
+        n_tilt, n_heading = self._tilt.draws(dt_s), self._heading.draws(dt_s)
+        z = self._rng.standard_normal(n_tilt + n_heading + 9).tolist()
+        tilt_roll, tilt_pitch = self._tilt.advance(dt_s, z[:n_tilt])
+        heading_err = self._heading.advance(dt_s, z[n_tilt:n_tilt + n_heading])[0]
+        k = n_tilt + n_heading
+        roll, pitch, yaw = truth.euler_rad.tolist()
+        est_roll, est_pitch = roll + tilt_roll, pitch + tilt_pitch
+        heading, roll_deg, pitch_deg = self._euler_deg(est_roll, est_pitch, yaw + heading_err,
+                                                       z[k:k + 3])
+        # the gravity the chip removes along the attitude it believes, in FRD: the last row of
+        # R(est) times g ("0.0 +" keeps the zero signs of the matrix product it replaces)
+        g = GRAVITY_M_S2
+        sr, cr = math.sin(est_roll), math.cos(est_roll)
+        sp, cp = math.sin(est_pitch), math.cos(est_pitch)
+        fx, fy, fz = truth.specific_force_frd_m_s2.tolist()
+        lin_frd = (fx + (0.0 + -sp * g), fy + (0.0 + sr * cp * g), fz + (0.0 + cr * cp * g))
+        lin = _sensor_reading(lin_frd, self._accel_bias, cfg.accel_noise_m_s2, z[k + 3:k + 6],
+                              cfg.accel_lsb_m_s2, cfg.accel_range_m_s2)
+        rates_dps = [math.degrees(w) for w in truth.rates_frd_rad_s.tolist()]
+        gyro = _sensor_reading(rates_dps, self._gyro_bias_dps, cfg.gyro_noise_dps,
+                               z[k + 6:k + 9], cfg.gyro_lsb_dps, cfg.gyro_range_dps)
+        return Bno055Reading(truth.t_us, heading, roll_deg, pitch_deg, gyro, lin)
 
-    def _euler_deg(self, est_rad) -> tuple[float, float, float]:
+    def _euler_deg(self, roll_rad: float, pitch_rad: float, yaw_rad: float, normals
+                   ) -> tuple[float, float, float]:
         cfg = self.config
-        jitter = self._rng.normal(0.0, cfg.euler_noise_deg, 3)
-        roll = _wrap180(float(quantise(math.degrees(est_rad[0]) + jitter[0], cfg.euler_lsb_deg)))
-        pitch = _wrap180(float(quantise(math.degrees(est_rad[1]) + jitter[1], cfg.euler_lsb_deg)))
-        heading = math.degrees(est_rad[2]) - cfg.declination_deg + jitter[2]
-        heading = float(quantise(heading % 360.0, cfg.euler_lsb_deg)) % 360.0
+        lsb, sigma = cfg.euler_lsb_deg, cfg.euler_noise_deg
+        j_roll, j_pitch, j_heading = (0.0 + sigma * n for n in normals)
+        roll = _wrap180(quantise_float(math.degrees(roll_rad) + j_roll, lsb))
+        pitch = _wrap180(quantise_float(math.degrees(pitch_rad) + j_pitch, lsb))
+        heading = math.degrees(yaw_rad) - cfg.declination_deg + j_heading
+        heading = quantise_float(heading % 360.0, lsb) % 360.0
         return heading, roll, pitch
+
+
+def _sensor_reading(frd, bias: tuple[float, float, float], sigma: float, normals, lsb: float,
+                    limit: float) -> tuple[float, float, float]:
+    """An FRD vector as a register triple: into the sensor frame (``BNO055_TO_FRD``), plus bias
+    and white noise, quantised to ``lsb`` and clipped to +-``limit``.
+
+    ``0.0 + x`` and ``0.0 - x`` are the diagonal matrix product's results, zero signs included.
+    """
+    x, y, z = frd
+    sensor = (0.0 + x, 0.0 - y, 0.0 - z)
+    out = []
+    for v, b, n in zip(sensor, bias, normals, strict=True):
+        q = quantise_float(v + b + (0.0 + sigma * n), lsb)
+        out.append(min(max(q, -limit), limit))
+    return out[0], out[1], out[2]

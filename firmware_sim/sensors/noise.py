@@ -1,4 +1,9 @@
-"""Error processes shared by the sensor models: first-order Gauss-Markov drift and quantisation."""
+"""Error processes shared by the sensor models: first-order Gauss-Markov drift and quantisation.
+
+The per-sample paths run on Python floats: at 100 Hz a sensor's three-element arrays cost more
+in numpy's call overhead than in arithmetic.  The float forms do the same IEEE operations in the
+same order as the array forms they replace, so every output bit is unchanged.
+"""
 
 from __future__ import annotations
 
@@ -35,16 +40,36 @@ class GaussMarkov:
         self._sigma = float(sigma)
         self._tau_s = float(tau_s)
         self._rng = rng
-        self.value = (rng.normal(0.0, self._sigma, size) if stationary_start
-                      else np.zeros(size))
+        start = rng.normal(0.0, self._sigma, size) if stationary_start else np.zeros(size)
+        self._values: list[float] = start.tolist()
 
-    def step(self, dt_s: float) -> np.ndarray:
-        """Advance by ``dt_s`` seconds and return the new value (a fresh array)."""
-        if dt_s > 0.0 and self._sigma > 0.0:
+    @property
+    def value(self) -> np.ndarray:
+        """The current value of each channel (a fresh array)."""
+        return np.array(self._values)
+
+    def draws(self, dt_s: float) -> int:
+        """How many standard normal draws a step of ``dt_s`` takes: one per channel, or none
+        when nothing moves (a zero step or a zero sigma)."""
+        return len(self._values) if dt_s > 0.0 and self._sigma > 0.0 else 0
+
+    def advance(self, dt_s: float, normals) -> list[float]:
+        """Advance by ``dt_s`` seconds on standard normal draws the caller took from the owning
+        generator (:meth:`draws` of them, channel order) and return the new values (a fresh
+        list).  This lets a sensor take all of one sample's draws in one call."""
+        if normals:
             phi = math.exp(-dt_s / self._tau_s)
             drive = self._sigma * math.sqrt(1.0 - phi * phi)
-            self.value = phi * self.value + self._rng.normal(0.0, drive, self.value.shape)
-        return self.value.copy()
+            # ``0.0 + drive * n`` is what Generator.normal(0.0, drive) computes from its draw
+            self._values = [phi * v + (0.0 + drive * n) for v, n in zip(self._values, normals,
+                                                                        strict=True)]
+        return list(self._values)
+
+    def step(self, dt_s: float) -> np.ndarray:
+        """Advance by ``dt_s`` seconds on this process's own draws and return the new value (a
+        fresh array)."""
+        n = self.draws(dt_s)
+        return np.array(self.advance(dt_s, self._rng.standard_normal(n).tolist() if n else ()))
 
 
 def quantise(value, lsb: float):
@@ -52,6 +77,18 @@ def quantise(value, lsb: float):
     if lsb <= 0.0:
         return value
     return np.round(np.asarray(value) / lsb) * lsb
+
+
+def quantise_float(value: float, lsb: float) -> float:
+    """:func:`quantise` of one float, bit for bit: half to even, and a zero keeps the sign of
+    ``value / lsb`` as ``np.round`` keeps it."""
+    if lsb <= 0.0:
+        return value
+    steps = value / lsb
+    if not math.isfinite(steps):
+        return steps * lsb
+    n = round(steps)
+    return n * lsb if n else math.copysign(0.0, steps) * lsb
 
 
 def dt_since(last_t_us: int | None, t_us: int) -> float:
