@@ -24,8 +24,8 @@ import numpy as np
 
 from firmware_sim.sensors.bmp280 import Bmp280Reading
 from firmware_sim.sensors.bno055 import Bno055Reading, frd_floats
-from protocol.frames import rot_body_to_ned
 from firmware_sim.sensors.gnss import GnssReading
+from protocol.frames import rot_body_to_ned
 
 from .kf_designs import KfDesign, zoh_design
 from .nav_origin import NavOrigin, OriginCollector

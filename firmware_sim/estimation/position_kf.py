@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
+from .innovation_gate import exceeds_gate
 from .kalman_step import kf_predict, kf_update
 from .kf_designs import DiscreteModel, KfDesign
 
@@ -37,6 +37,8 @@ _H_VEL_XY = np.zeros((2, 9))
 _H_VEL_XY[0, 3] = _H_VEL_XY[1, 4] = 1.0
 _H_Z = np.zeros((1, 9))
 _H_Z[0, 2] = 1.0
+#: The state each row of those models picks (what the innovation gate reads).
+_PICKS = {"gnss_pos": (0, 1), "gnss_vel": (3, 4), "baro": (2,)}
 
 
 @dataclass(frozen=True)
@@ -60,14 +62,18 @@ class PositionEstimate:
     vel_sigma_m_s: np.ndarray
 
 
-@dataclass
 class _Event:
-    t_us: int
-    kind: str            # "predict", "baro", "gnss"
-    data: tuple
-    x_before: np.ndarray | None = None
-    p_before: np.ndarray | None = None
-    t_before_us: int = 0
+    """One filter input in the replay log, with the state it was applied to."""
+
+    __slots__ = ("t_us", "kind", "data", "x_before", "p_before", "t_before_us")
+
+    def __init__(self, t_us: int, kind: str, data: tuple):
+        self.t_us = t_us
+        self.kind = kind            # "predict", "baro", "gnss"
+        self.data = data
+        self.x_before: np.ndarray | None = None
+        self.p_before: np.ndarray | None = None
+        self.t_before_us = 0
 
 
 class PositionKf:
@@ -173,7 +179,9 @@ class PositionKf:
         """Barometer altitude as NED z (``-altitude above the arming point``), m.  Returns
         False if the innovation gate rejected it."""
         self._require_started()
-        z = float(_finite([z_m], 1, "barometer z")[0, 0])
+        z = float(z_m)
+        if not math.isfinite(z):
+            raise ValueError(f"barometer z is not finite: {[z]}")
         return self._apply(_Event(self._t_us, "baro", (z,)))
 
     def update_gnss(self, pos_ne_m, vel_ne_m_s, t_fix_us: int) -> bool:
@@ -257,19 +265,18 @@ class PositionKf:
     def _gated_update(self, z: np.ndarray, r: np.ndarray, h: np.ndarray, kind: str) -> bool:
         x, p = self._x, self._p
         gate = self.design.gate_nis
-        if gate is not None:
-            innov = z - h @ x
-            s = h @ p @ h.T + r
-            if (innov.T @ np.linalg.solve(s, innov)).item() > gate:
-                self.rejected[kind] += 1
-                return False
+        if gate is not None and exceeds_gate(z, x, p, r, h, _PICKS[kind], gate):
+            self.rejected[kind] += 1
+            return False
         self._x, self._p = kf_update(x, p, z, r, h, self._eye)
         return True
 
     def _insert_delayed(self, event: _Event) -> bool:
         """Apply ``event`` where it belongs in time, then replay everything after it."""
         log = self._log
-        idx = next((i for i, e in enumerate(log) if e.t_us > event.t_us), len(log))
+        idx = len(log)          # the first entry after the fix; the log is in time order and
+        while idx > 0 and log[idx - 1].t_us > event.t_us:     # a fix is late by a few entries
+            idx -= 1
         if not log or (idx == 0 and event.t_us < log[0].t_before_us):   # beyond the history
             self.stale_fixes += 1
             event.t_us = self._t_us
