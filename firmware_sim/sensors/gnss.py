@@ -4,8 +4,9 @@ Position error per axis = white noise + a first-order Gauss-Markov drift (real G
 mostly slow: multipath, atmosphere, satellite geometry), sized so the total is "3 m" at 95 %
 per axis as the thesis reads the datasheet (sigma = 3 / 1.96 m).  Speed over ground and course
 come from Doppler, independent of the position error, with the datasheet's 0.1 m/s accuracy.
-Lat/lon/alt come from the true NED position through pymap3d's ``ned2geodetic`` about a
-configurable origin, rounded as the NMEA sentences round them.
+Lat/lon/alt come from the true NED position about a configurable origin, rounded as the NMEA
+sentences round them: pymap3d's ``ned2geodetic``, bit for bit after the rounding
+(:mod:`.nmea_position`).
 
 Latency: a fix describes the instant ``t_fix_us`` but reaches the MCU ``latency_s`` later, at
 ``t_us`` (the PX4 convention: ``t_us`` is when the message exists).  The MCU task must deliver
@@ -19,8 +20,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pymap3d
 
+from .nmea_position import NmeaPosition
 from .noise import GaussMarkov, dt_since, quantise
 
 if TYPE_CHECKING:  # the truth record is only a type here; no plant import at run time
@@ -110,6 +111,9 @@ class Gnss:
         self._white_m = config.horiz_white_m * scale
         self._drift = GaussMarkov(config.horiz_drift_m, config.drift_tau_s, rng, 3)
         self._drift_scale = scale
+        self._nmea = NmeaPosition(config.origin_lat_deg, config.origin_lon_deg,
+                                  config.origin_alt_m, config.latlon_lsb_arcmin / 60.0,
+                                  config.alt_lsb_m)
         self._last_t_us: int | None = None
 
     def _has_fix(self, t_s: float) -> bool:
@@ -129,14 +133,10 @@ class Gnss:
             return GnssReading(t_avail, truth.t_us, False, nan, nan, nan, nan, nan)
         pos = np.asarray(truth.pos_ned_m, dtype=float) + drift + self._rng.normal(
             0.0, self._white_m)
-        lat, lon, alt = pymap3d.ned2geodetic(pos[0], pos[1], pos[2], cfg.origin_lat_deg,
-                                             cfg.origin_lon_deg, cfg.origin_alt_m)
-        lsb_deg = cfg.latlon_lsb_arcmin / 60.0
+        lat, lon, alt = self._nmea.rounded(*pos.tolist())
         vel = np.asarray(truth.vel_ned_m_s[:2], dtype=float) + self._rng.normal(
             0.0, cfg.vel_sigma_m_s, 2)
         speed = float(quantise(math.hypot(vel[0], vel[1]) / KNOT_M_S, cfg.speed_lsb_knot))
         course = math.degrees(math.atan2(vel[1], vel[0])) % 360.0
         course = float(quantise(course, cfg.course_lsb_deg)) % 360.0
-        return GnssReading(t_avail, truth.t_us, True, float(quantise(lat, lsb_deg)),
-                           float(quantise(lon, lsb_deg)), float(quantise(alt, cfg.alt_lsb_m)),
-                           speed * KNOT_M_S, course)
+        return GnssReading(t_avail, truth.t_us, True, lat, lon, alt, speed * KNOT_M_S, course)
