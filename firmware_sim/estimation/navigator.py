@@ -79,8 +79,8 @@ class Navigator:
         self._filtered_rates = self._rates.step(*rates)
         self._imu_t_us, self._euler_rad = reading.t_us, euler
         if self.armed and reading.t_us > self.kf.t_us:
-            # numpy's product, not floats: its summation order is the one the filter was
-            # tuned and pinned with
+            # numpy's product, not floats: its BLAS kernel rounds unlike a plain sum, and the
+            # filter's every bit depends on that rounding
             self.kf.predict(rot_body_to_ned(*euler) @ np.array(accel), reading.t_us)
 
     def on_baro(self, reading: Bmp280Reading) -> None:
