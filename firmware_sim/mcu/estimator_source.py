@@ -131,7 +131,7 @@ class EstimatorStateSource:
         self._truth_t_us: int | None = None
         self._truth: RigidBodyTruth | None = None
         self._version = 0
-        self._cached: tuple[int, list[float]] | None = None
+        self._cached: tuple[tuple[int, bool, bool], StateReport] | None = None
         if airborne:
             self._warm_up(t0_us, warmup_us, gravity_m_s2)
         p = SAMPLE_PRIORITY
@@ -142,10 +142,14 @@ class EstimatorStateSource:
     # -- the StateSource interface ---------------------------------------------------------
     def read(self, now_us: int) -> StateReport:
         nav = self.nav
-        if self._cached is None or self._cached[0] != self._version:
-            self._cached = (self._version, nav.state12().tolist())
         ok = nav.healthy(now_us) if nav.armed else nav.ready_to_arm
-        return report_from_values((self._imu_t_us, *self._cached[1], nav.gnss_fix, ok))
+        key = (self._version, ok, nav.gnss_fix)
+        if self._cached is None or self._cached[0] != key:
+            # the MCU reads twice a cycle (once per state packet): one report serves both
+            report = report_from_values((self._imu_t_us, *nav.state12().tolist(), nav.gnss_fix,
+                                         ok))
+            self._cached = (key, report)
+        return self._cached[1]
 
     def ready_to_arm(self, now_us: int) -> bool:
         return self.nav.ready_to_arm

@@ -194,7 +194,9 @@ class Bno055:
                    ) -> tuple[float, float, float]:
         cfg = self.config
         lsb, sigma = cfg.euler_lsb_deg, cfg.euler_noise_deg
-        j_roll, j_pitch, j_heading = (0.0 + sigma * n for n in normals)
+        n_roll, n_pitch, n_heading = normals
+        j_roll, j_pitch, j_heading = (0.0 + sigma * n_roll, 0.0 + sigma * n_pitch,
+                                      0.0 + sigma * n_heading)
         roll = _wrap180(quantise_float(math.degrees(roll_rad) + j_roll, lsb))
         pitch = _wrap180(quantise_float(math.degrees(pitch_rad) + j_pitch, lsb))
         heading = math.degrees(yaw_rad) - cfg.declination_deg + j_heading
@@ -210,9 +212,13 @@ def _sensor_reading(frd, bias: tuple[float, float, float], sigma: float, normals
     ``0.0 + x`` and ``0.0 - x`` are the diagonal matrix product's results, zero signs included.
     """
     x, y, z = frd
-    sensor = (0.0 + x, 0.0 - y, 0.0 - z)
-    out = []
-    for v, b, n in zip(sensor, bias, normals, strict=True):
-        q = quantise_float(v + b + (0.0 + sigma * n), lsb)
-        out.append(min(max(q, -limit), limit))
-    return out[0], out[1], out[2]
+    bx, by, bz = bias
+    nx, ny, nz = normals
+    return (_clip(quantise_float(0.0 + x + bx + (0.0 + sigma * nx), lsb), limit),
+            _clip(quantise_float(0.0 - y + by + (0.0 + sigma * ny), lsb), limit),
+            _clip(quantise_float(0.0 - z + bz + (0.0 + sigma * nz), lsb), limit))
+
+
+def _clip(value: float, limit: float) -> float:
+    """``np.clip(value, -limit, limit)``: NaN passes through."""
+    return -limit if value < -limit else (limit if value > limit else value)
