@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .noise import GaussMarkov, dt_since, quantise
+from .noise import GaussMarkov, dt_since, quantise_float
 
 if TYPE_CHECKING:  # the truth record is only a type here; no plant import at run time
     from firmware_sim.plant.truth import RigidBodyTruth
@@ -86,7 +86,11 @@ class Bmp280:
         cfg = self.config
         dt_s = dt_since(self._last_t_us, truth.t_us)
         self._last_t_us = truth.t_us
-        alt = (cfg.origin_alt_m - float(truth.pos_ned_m[2]) + float(self._drift.step(dt_s)[0])
-               + self._rng.normal(0.0, cfg.noise_m))
-        return Bmp280Reading(truth.t_us, float(quantise(isa_pressure_pa(alt),
-                                                        cfg.pressure_lsb_pa)))
+        # one call takes the drift's draw (if it moves) and the white noise's, in that order
+        n_drift = self._drift.draws(dt_s)
+        z = self._rng.standard_normal(n_drift + 1).tolist()
+        drift = self._drift.advance(dt_s, z[:n_drift])[0]
+        alt = (cfg.origin_alt_m - float(truth.pos_ned_m[2]) + drift
+               + (0.0 + cfg.noise_m * z[n_drift]))
+        return Bmp280Reading(truth.t_us, quantise_float(isa_pressure_pa(alt),
+                                                        cfg.pressure_lsb_pa))

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .nmea_position import NmeaPosition
-from .noise import GaussMarkov, dt_since, quantise
+from .noise import GaussMarkov, dt_since, quantise_float
 
 if TYPE_CHECKING:  # the truth record is only a type here; no plant import at run time
     from firmware_sim.plant.truth import RigidBodyTruth
@@ -107,8 +107,8 @@ class Gnss:
         self.period_us = round(1e6 / config.rate_hz)
         self.latency_us = round(config.latency_s * 1e6)
         self._rng = rng
-        scale = np.array([1.0, 1.0, config.vert_scale])
-        self._white_m = config.horiz_white_m * scale
+        scale = (1.0, 1.0, config.vert_scale)
+        self._white_m = tuple(config.horiz_white_m * s for s in scale)
         self._drift = GaussMarkov(config.horiz_drift_m, config.drift_tau_s, rng, 3)
         self._drift_scale = scale
         self._nmea = NmeaPosition(config.origin_lat_deg, config.origin_lon_deg,
@@ -126,17 +126,25 @@ class Gnss:
         cfg = self.config
         dt_s = dt_since(self._last_t_us, truth.t_us)
         self._last_t_us = truth.t_us
-        drift = self._drift.step(dt_s) * self._drift_scale
+        fix = self._has_fix(truth.t_us * 1e-6)
+        # one call takes the drift's draws, then (with a fix) the position's and the velocity's
+        n_drift = self._drift.draws(dt_s)
+        z = self._rng.standard_normal(n_drift + (5 if fix else 0)).tolist()
+        drift = [d * s for d, s in zip(self._drift.advance(dt_s, z[:n_drift]),
+                                       self._drift_scale, strict=True)]
         t_avail = truth.t_us + self.latency_us
-        if not self._has_fix(truth.t_us * 1e-6):
+        if not fix:
             nan = math.nan
             return GnssReading(t_avail, truth.t_us, False, nan, nan, nan, nan, nan)
-        pos = np.asarray(truth.pos_ned_m, dtype=float) + drift + self._rng.normal(
-            0.0, self._white_m)
-        lat, lon, alt = self._nmea.rounded(*pos.tolist())
-        vel = np.asarray(truth.vel_ned_m_s[:2], dtype=float) + self._rng.normal(
-            0.0, cfg.vel_sigma_m_s, 2)
-        speed = float(quantise(math.hypot(vel[0], vel[1]) / KNOT_M_S, cfg.speed_lsb_knot))
-        course = math.degrees(math.atan2(vel[1], vel[0])) % 360.0
-        course = float(quantise(course, cfg.course_lsb_deg)) % 360.0
+        white = z[n_drift:n_drift + 3]
+        pos = [p + d + (0.0 + sigma * n) for p, d, sigma, n in
+               zip(truth.pos_ned_m.tolist(), drift, self._white_m, white, strict=True)]
+        lat, lon, alt = self._nmea.rounded(*pos)
+        n_north, n_east = z[n_drift + 3:n_drift + 5]
+        v_north, v_east = truth.vel_ned_m_s.tolist()[:2]
+        v_north += 0.0 + cfg.vel_sigma_m_s * n_north
+        v_east += 0.0 + cfg.vel_sigma_m_s * n_east
+        speed = quantise_float(math.hypot(v_north, v_east) / KNOT_M_S, cfg.speed_lsb_knot)
+        course = math.degrees(math.atan2(v_east, v_north)) % 360.0
+        course = quantise_float(course, cfg.course_lsb_deg) % 360.0
         return GnssReading(t_avail, truth.t_us, True, lat, lon, alt, speed * KNOT_M_S, course)

@@ -4,9 +4,12 @@ from the generator in the same order, the same roundings, the same zero signs.""
 import math
 
 import numpy as np
+import pymap3d
 import pytest
 
+from firmware_sim.sensors.bmp280 import Bmp280, Bmp280Config, isa_pressure_pa
 from firmware_sim.sensors.bno055 import GRAVITY_M_S2, Bno055, Bno055Config
+from firmware_sim.sensors.gnss import KNOT_M_S, Gnss, GnssConfig
 from firmware_sim.sensors.noise import GaussMarkov, quantise, quantise_float
 from protocol.frames import BNO055_TO_FRD, rot_body_to_ned
 
@@ -83,3 +86,47 @@ def test_bno055_samples_are_the_numpy_models_bit_for_bit():
         r = imu.sample(truth)
         got = [r.heading_deg, r.roll_deg, r.pitch_deg, *r.gyro_dps, *r.lin_accel_m_s2]
         assert _bits(got) == _bits(_reference_sample(imu, state, ref_rng, truth))
+
+
+def test_gnss_fixes_are_the_numpy_models_bit_for_bit():
+    cfg = GnssConfig(outages_s=((2.0, 2.5),))
+    gnss, ref_rng = Gnss(cfg, np.random.default_rng(4)), np.random.default_rng(4)
+    scale = np.array([1.0, 1.0, cfg.vert_scale])
+    drift = ref_rng.normal(0.0, cfg.horiz_drift_m, 3)
+    motion = np.random.default_rng(9)
+    for k in range(40):
+        truth = truth_at(t_us=k * 100_000, pos=motion.uniform(-500.0, 500.0, 3),
+                         vel=motion.normal(0.0, 3.0, 3))
+        r = gnss.sample(truth)
+        if k:
+            phi = math.exp(-0.1 / cfg.drift_tau_s)
+            drift = phi * drift + ref_rng.normal(
+                0.0, cfg.horiz_drift_m * math.sqrt(1.0 - phi * phi), 3)
+        if not r.fix:
+            assert k < 10 or 20 <= k < 25
+            continue
+        pos = truth.pos_ned_m + drift * scale + ref_rng.normal(0.0, cfg.horiz_white_m * scale)
+        geo = pymap3d.ned2geodetic(*pos, cfg.origin_lat_deg, cfg.origin_lon_deg,
+                                   cfg.origin_alt_m)
+        vel = truth.vel_ned_m_s[:2] + ref_rng.normal(0.0, cfg.vel_sigma_m_s, 2)
+        speed = float(quantise(math.hypot(*vel) / KNOT_M_S, cfg.speed_lsb_knot)) * KNOT_M_S
+        course = float(quantise(math.degrees(math.atan2(vel[1], vel[0])) % 360.0,
+                                cfg.course_lsb_deg)) % 360.0
+        lsb = (cfg.latlon_lsb_arcmin / 60.0,) * 2 + (cfg.alt_lsb_m,)
+        ref = [float(quantise(v, q)) for v, q in zip(geo, lsb, strict=True)] + [speed, course]
+        assert _bits([r.lat_deg, r.lon_deg, r.alt_m, r.speed_m_s, r.course_deg]) == _bits(ref)
+
+
+def test_barometer_samples_are_the_numpy_models_bit_for_bit():
+    cfg = Bmp280Config()
+    baro, ref_rng = Bmp280(cfg, np.random.default_rng(6)), np.random.default_rng(6)
+    drift = ref_rng.normal(0.0, cfg.drift_m, 1)
+    for k in range(200):
+        truth = truth_at(t_us=k * 40_000, pos=(0.0, 0.0, -0.05 * k))
+        got = baro.sample(truth).pressure_pa
+        if k:
+            phi = math.exp(-0.04 / cfg.drift_tau_s)
+            drift = phi * drift + ref_rng.normal(0.0, cfg.drift_m * math.sqrt(1 - phi * phi), 1)
+        alt = (cfg.origin_alt_m - float(truth.pos_ned_m[2]) + float(drift[0])
+               + ref_rng.normal(0.0, cfg.noise_m))
+        assert _bits([got]) == _bits([quantise(isa_pressure_pa(alt), cfg.pressure_lsb_pa)])
