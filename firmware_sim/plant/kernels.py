@@ -6,15 +6,15 @@ short ``quadgs sim`` does.  The kernels the plant calls (:data:`EXPORTED`, from 
 and :mod:`.power_kernels`) are therefore compiled ahead of time into one extension module
 (:mod:`.kernel_build`), which loads in a millisecond and needs numpy alone.
 
-The extension lives in the kernel cache: ``NUMBA_CACHE_DIR`` when it is set (as numba's own
-cache does), else ``__pycache__`` beside this file.  Its name carries a digest of the kernels'
-sources, the numpy and the Python it is built for, so an edit or an upgrade builds a new one
-instead of loading a stale one.  It is built at the first import that finds none, under a lock
-(concurrent processes wait for one build); the build costs what numba's JIT compile on a cold
-cache did (about 15 s of CPU, once per checkout) and, like it, happens before any flight: a
-vehicle never compiles mid-flight.  Where it cannot be built (no C compiler, a numba without
-``pycc``, a read-only cache), the same kernels run under numba's JIT, each compiled eagerly for
-its one signature and locked against any other (:func:`jit_kernels`).
+The extension lives in the kernel cache (:func:`protocol.cache_dir.cache_dir`):
+``NUMBA_CACHE_DIR`` when it is set, else ``__pycache__`` beside this file.  Its name carries a
+digest of the kernels' sources, the numpy and the Python it is built for, so an edit or an
+upgrade builds a new one instead of loading a stale one.  It is built at the first import that
+finds none, under a lock (concurrent processes wait for one build); the build costs what numba's
+JIT compile on a cold cache did (about 15 s of CPU, once per checkout) and, like it, happens
+before any flight: a vehicle never compiles mid-flight.  Where it cannot be built (no C
+compiler, a numba without ``pycc``, a read-only cache), the same kernels run under numba's JIT,
+each compiled eagerly for its one signature and locked against any other (:func:`jit_kernels`).
 """
 
 from __future__ import annotations
@@ -24,12 +24,13 @@ import functools
 import hashlib
 import importlib.machinery
 import importlib.util
-import os
 import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+
+from protocol.cache_dir import cache_dir as shared_cache_dir
 
 #: The kernels the plant calls, by the module that defines them.
 EXPORTED = {
@@ -45,8 +46,7 @@ SOURCES = ("layout.py", "signed_kernel.py", "dynamics.py", "power_kernels.py", "
 
 def cache_dir() -> Path:
     """Where the extension is built and found (see the module docstring)."""
-    env = os.environ.get("NUMBA_CACHE_DIR")
-    return Path(env) if env else _HERE / "__pycache__"
+    return shared_cache_dir(__file__)
 
 
 def extension_name() -> str:
