@@ -7,12 +7,15 @@ keep the two sides apart.)
 
 The arithmetic is ``scipy.signal.cont2discrete``'s for ``method="zoh"`` (the same block matrix
 and ``expm``, so the same bits), on scipy.linalg alone: scipy.signal costs a second to import.
+The exponential comes from the design cache when these inputs were discretised before
+(:mod:`.design_cache`), so a warm start does not import scipy.linalg either.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+
+from .design_cache import cached_arrays
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -38,5 +41,13 @@ def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarr
     b = np.asarray(b, dtype=float)
     n, m = b.shape
     block = np.vstack((np.hstack((a, b)), np.hstack((np.zeros((m, n)), np.zeros((m, m))))))
-    em = expm(dt_s * block)[:n, :]
+    scaled = dt_s * block
+    (exponential,) = cached_arrays("expm", [scaled], lambda: [_expm(scaled)])
+    em = exponential[:n, :]
     return em[:, :n], em[:, n:]
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    from scipy.linalg import expm
+
+    return expm(a)

@@ -21,6 +21,7 @@ from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 from protocol.state_vector import N_STATES, X, Y, Z
 
+from .design_cache import cached_arrays
 from .discretise import zoh
 from .linearise import LinearModel, actuated_model, controllability_rank, hover_model, output_matrix
 
@@ -142,14 +143,20 @@ def dlqr(a, b, q, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     What ``control.dlqr(a, b, q, r)`` returns without slycot (as installed here): scipy's
     ``solve_discrete_are`` with a zero cross-weight ``s``, the gain solved from
     ``(B' S B + R) K = B' S A + s'`` and the eigenvalues of ``A - B K``, in the same order of
-    operations.
+    operations.  The three come from the design cache when these arguments were solved before
+    (:mod:`.design_cache`).
     """
-    from scipy.linalg import eigvals, solve, solve_discrete_are
-
     a = np.array(a, ndmin=2, dtype=float)
     b = np.array(b, ndmin=2, dtype=float)
     q = np.array(q, ndmin=2, dtype=float)
     r = np.array(r, ndmin=2, dtype=float)
+    k, s, e = cached_arrays("dlqr", [a, b, q, r], lambda: _dlqr_scipy(a, b, q, r))
+    return k, s, e
+
+
+def _dlqr_scipy(a, b, q, r):
+    from scipy.linalg import eigvals, solve, solve_discrete_are
+
     cross = np.zeros((q.shape[0], r.shape[1]))
     s = solve_discrete_are(a, b, q, r, e=None, s=cross)
     k = solve(b.T @ s @ b + r, b.T @ s @ a + cross.T)
