@@ -9,12 +9,16 @@ speed.
 
 from __future__ import annotations
 
+import importlib.machinery
 import json
 import os
+import shutil
 import subprocess
 import sys
 
 import pytest
+
+from firmware_sim.plant import kernels
 
 #: Packages a lockstep ``quadgs sim`` or ``quadsim`` flight must not import: the plant's
 #: compiler (its kernels come prebuilt) and what other commands use (CAN, MAVLink, TUI, plots,
@@ -33,8 +37,9 @@ print(json.dumps({{"rc": rc, "heavy": heavy, "blas": blas_thread_counts()}}))
 """
 
 
-def _probe(module: str, argv: list[str], heavy=HEAVY) -> dict:
+def _probe(module: str, argv: list[str], heavy=HEAVY, env_extra=None) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env.update(env_extra or {})
     code = PROBE.format(module=module, argv=argv, heavy=heavy)
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                           timeout=600, stdin=subprocess.DEVNULL)
@@ -59,3 +64,19 @@ def test_a_lockstep_quadsim_loads_nothing_heavy_and_one_blas_thread():
     assert got["rc"] == 0
     assert got["heavy"] == []
     assert got["blas"] and set(got["blas"]) == {1}
+
+
+def test_a_second_quadgs_sim_designs_from_the_cache_without_scipy(tmp_path):
+    # a cache of its own, holding only the plant's prebuilt kernels: the designs start cold
+    kernels.aot_kernels()
+    extension = kernels.extension_name() + importlib.machinery.EXTENSION_SUFFIXES[0]
+    shutil.copy2(kernels.cache_dir() / extension, tmp_path / extension)
+    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
+    argv = ["sim", "hover", "--duration", "0.1"]
+    first = _probe("groundstation.cli.main", argv, heavy=("scipy",), env_extra=env)
+    assert first["rc"] == 0
+    assert first["heavy"] == ["scipy"]           # a miss designs with scipy, and stores
+    assert list(tmp_path.glob("design_*.npz"))
+    second = _probe("groundstation.cli.main", argv, heavy=("scipy",), env_extra=env)
+    assert second["rc"] == 0
+    assert second["heavy"] == []
