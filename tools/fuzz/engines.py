@@ -17,6 +17,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -47,6 +48,9 @@ class FuzzReport:
         Inputs tried.
     seconds : float
         Wall time of the run.
+    cpu_s : float
+        CPU time of the run (the atheris child's user + system time; this process's for the
+        random engine): on a shared, niced machine the steadier rate.
     violation : str or None
         The first broken invariant: the input (hex) and the traceback or check message.
     coverage : dict
@@ -59,6 +63,7 @@ class FuzzReport:
     engine: str
     execs: int = 0
     seconds: float = 0.0
+    cpu_s: float = 0.0
     violation: str | None = None
     coverage: dict = field(default_factory=dict)
     slowest_s: float = 0.0
@@ -67,10 +72,16 @@ class FuzzReport:
     def rate(self) -> float:
         return self.execs / self.seconds if self.seconds > 0 else 0.0
 
+    @property
+    def cpu_rate(self) -> float:
+        """Inputs per CPU second."""
+        return self.execs / self.cpu_s if self.cpu_s > 0 else 0.0
+
     def line(self) -> str:
         cov = " ".join(f"{k} {v}" for k, v in self.coverage.items())
         verdict = "VIOLATION" if self.violation else "ok"
         return (f"{self.name:22s} {self.engine:7s} {self.execs:10d} execs {self.rate:9,.0f}/s"
+                f" {self.seconds:7.0f} s wall {self.cpu_rate:9,.0f}/s {self.cpu_s:7.0f} s CPU"
                 f"  {cov or f'slowest {self.slowest_s * 1e3:.1f} ms'}  {verdict}")
 
 
@@ -88,7 +99,7 @@ def run_random(harness: Harness, *, cases: int | None = None, seconds: float | N
     rng = np.random.default_rng([seed, _stable_hash(harness.name)])
     corpus = [s[:harness.max_len] for s in harness.corpus()]
     report = FuzzReport(harness.name, "random")
-    start = time.monotonic()
+    start, cpu0 = time.monotonic(), time.process_time()
     deadline = None if seconds is None else start + seconds
 
     def inputs():
@@ -115,6 +126,7 @@ def run_random(harness: Harness, *, cases: int | None = None, seconds: float | N
             report.violation = f"input {data.hex()}\n{problem}"
             break
     report.seconds = time.monotonic() - start
+    report.cpu_s = time.process_time() - cpu0
     return report
 
 
@@ -155,11 +167,12 @@ def run_atheris(harness: Harness, *, runs: int | None = None, seconds: float | N
         argv.append(str(harness.corpus_dir))
     if nice:
         argv = ["nice", "-n", str(nice), *argv]
-    start = time.monotonic()
+    start, cpu0 = time.monotonic(), _children_cpu_s()
     with open(log_path, "w", encoding="utf-8") as log:
         code = subprocess.call(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
                                env={**os.environ, "PYTHONPATH": str(REPO)})
-    report = FuzzReport(harness.name, "atheris", seconds=time.monotonic() - start)
+    report = FuzzReport(harness.name, "atheris", seconds=time.monotonic() - start,
+                        cpu_s=_children_cpu_s() - cpu0)
     text = log_path.read_text(encoding="utf-8", errors="replace")
     _read_libfuzzer_stats(text, report)
     if code != 0:
@@ -169,6 +182,12 @@ def run_atheris(harness: Harness, *, runs: int | None = None, seconds: float | N
         report.violation = (f"libFuzzer exit status {code}; inputs kept: "
                             f"{', '.join(crashes) or 'none'} in {work}\n{tail}")
     return report
+
+
+def _children_cpu_s() -> float:
+    """User + system CPU time of this process's waited-for children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _read_libfuzzer_stats(text: str, report: FuzzReport) -> None:
