@@ -51,6 +51,8 @@ GCS_SYSTEM, GCS_COMPONENT = 255, 190
 VEHICLE_SYSTEM, AUTOPILOT, GIMBAL_DEVICE = 1, 1, 154
 LOST_AFTER_US = 500_000
 HEARTBEAT_PERIOD_US = 1_000_000
+#: The state rate in the health is the states of the last this many µs.
+RATE_WINDOW_US = 1_000_000
 #: ArduCopter's custom-mode numbers (the vehicle's HEARTBEAT.custom_mode).
 MODE_NAMES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
               9: "LAND", 16: "POSHOLD"}
@@ -172,10 +174,14 @@ class MavlinkLink:
         self.setpoints_sent += 1
         return True
 
-    def health(self, now_us: int) -> MavlinkLinkHealth:
+    def _trim_arrivals(self, now_us: int) -> None:
         arrivals = self._arrivals
-        while arrivals and arrivals[0] <= now_us - 1_000_000:
+        while arrivals and arrivals[0] <= now_us - RATE_WINDOW_US:
             arrivals.popleft()
+
+    def health(self, now_us: int) -> MavlinkLinkHealth:
+        self._trim_arrivals(now_us)
+        arrivals = self._arrivals
         stats = self.codec.stats
         vehicle = stats.senders.get((VEHICLE_SYSTEM, AUTOPILOT))
         hb, gimbal, status = self._heartbeat, self._gimbal, self._sys_status
@@ -286,6 +292,9 @@ class MavlinkLink:
             None if status is None else status.voltage_battery / 1000.0, self._armed,
             self._failsafe, True, True))
         self._states += 1
+        # trimmed here too: a headless flight may never ask for its health, and the stamps
+        # of every state of a long flight would pile up (≈ 40 bytes each at 50 Hz)
+        self._trim_arrivals(now_us)
         self._arrivals.append(now_us)
         if self._origin is None and self._global is not None:
             self._announce_origin(pos, now_us)

@@ -110,6 +110,38 @@ def test_commands_are_repeated_until_answered_and_counted_lost_without_an_answer
     assert h.lost == 5 and h.acked == 0 and h.sent == 15
 
 
+class StateTally:
+    def __init__(self):
+        self.states = 0
+
+    def on_state(self, sample, now_us):
+        self.states += 1
+
+    def on_link_event(self, event):
+        pass
+
+
+def test_a_long_flight_never_asked_for_its_health_holds_no_more_memory():
+    """A headless flight reads no health: the state stamps kept for the rate must still be
+    let go (they piled up, ≈ 40 bytes a state: 2 MB in a 20-minute Pixhawk soak)."""
+    import tracemalloc
+
+    link, vehicle = rig()
+    counter = StateTally()
+    link.listener = counter
+    tracemalloc.start()
+    try:
+        t = run(link, vehicle, 2.0)
+        before = tracemalloc.get_traced_memory()[0]
+        run(link, vehicle, 22.0, start_us=t)
+        grown = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert counter.states > 900                         # 20 s of 50 Hz states
+    assert grown < 16 * 1024, f"{grown} bytes for {counter.states} states"
+    assert link.health(22_000_000).state_rate_hz == pytest.approx(50, abs=1)
+
+
 def test_link_lost_and_back_and_the_vehicles_failsafe():
     link, vehicle = rig()
     rec = Recorder()
