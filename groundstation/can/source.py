@@ -159,7 +159,9 @@ class _FrameIntake:
             frames_rejected=sum(rejected.values()), unknown_ids=unknown,
             error_frames=self.error_frames, time_regressions=time_regressions,
             lines_ignored=lines_ignored, rejected=rejected,
-            unknown_by_id=dict(self.unknown_by_id), **asdict(self.assembler.stats))
+            # the assembler's counters are plain ints: vars() copies them as asdict() would,
+            # without its deep copy (a tenth of a small log's replay)
+            unknown_by_id=dict(self.unknown_by_id), **vars(self.assembler.stats))
 
 
 def _summary(label: str, s: CarSourceStats) -> str:

@@ -33,11 +33,11 @@ def _rng(salt: int) -> np.random.Generator:
     return np.random.default_rng([SEED, salt])
 
 
-def _chunks(data: bytes):
-    """``data`` in pieces of 1..8 bytes, the sizes taken from the data itself."""
+def _chunks(data: bytes, most: int = 8):
+    """``data`` in pieces of 1..``most`` bytes, the sizes taken from the data itself."""
     pos = 0
     while pos < len(data):
-        step = 1 + data[pos] % 8
+        step = 1 + data[pos] % most
         yield data[pos:pos + step]
         pos += step
 
@@ -230,7 +230,7 @@ def _mavlink_stream(signed: bool, data: bytes) -> None:
     """Bytes of a stream in uneven chunks: packets out or garbage counted, the parser's
     buffer bounded by one maximal packet."""
     codec = MavlinkCodec(255, 190, signing=SigningKey(KEY) if signed else None)
-    for chunk in _chunks(data):
+    for chunk in _chunks(data, MAVLINK_MOST_CHUNK):
         codec.feed(chunk, now_unix_us=1_760_000_000_000_000)
         while codec.next_message() is not None:
             pass
@@ -253,6 +253,13 @@ def _mavlink_datagrams(data: bytes) -> None:
 
 #: The longest MAVLink 2 packet: header 10, payload 255, CRC 2, signature 13.
 MAVLINK_MAX_PACKET = 280
+#: A MAVLink input holds two of the longest packets and a little more: past that, a longer
+#: input only repeats what two packets and the garbage between them exercise, at a cost
+#: per byte (pymavlink's parser is Python).
+MAVLINK_MAX_INPUT = 640
+#: A stream's chunks (1..this many bytes): most packets still arrive split across feeds,
+#: in a tenth of the feeds 1..8-byte pieces would take.
+MAVLINK_MOST_CHUNK = 64
 
 
 def _check_mavlink_buffer(codec: MavlinkCodec) -> None:
@@ -387,12 +394,13 @@ def harnesses() -> list[Harness]:
         Harness("serial.payload", _typed_message, _typed_message_seeds, _DECODE, max_len=96,
                 what="decode_message of each frame type's payload"),
         Harness("mavlink.stream", functools.partial(_mavlink_stream, False),
-                _mavlink_stream_seeds, max_len=2048,
+                _mavlink_stream_seeds, max_len=MAVLINK_MAX_INPUT,
                 what="protocol.mavlink.MavlinkCodec.feed, unsigned: bounded parser"),
         Harness("mavlink.stream.signed", functools.partial(_mavlink_stream, True),
-                _mavlink_stream_seeds, max_len=2048,
+                _mavlink_stream_seeds, max_len=MAVLINK_MAX_INPUT,
                 what="MavlinkCodec.feed with a signing key (verifier on every packet)"),
-        Harness("mavlink.datagram", _mavlink_datagrams, _mavlink_datagram_seeds, max_len=2048,
+        Harness("mavlink.datagram", _mavlink_datagrams, _mavlink_datagram_seeds,
+                max_len=MAVLINK_MAX_INPUT,
                 what="MavlinkCodec.feed_datagram, signed: nothing kept across datagrams"),
         Harness("can.frame", _can_frame, _can_frame_seeds, _DECODE, max_len=16,
                 what="protocol.can_dbc.CanDbcCodec.decode over the shipped DBCs"),

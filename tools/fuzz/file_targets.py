@@ -90,33 +90,64 @@ def _can_log_gz(data: bytes) -> None:
     _replay(_scratch(f"log{suffix}.gz", data[1:]))
 
 
-#: A seed log holds at most this much (a text log cut at a line's end).
-SEED_LOG_BYTES = 4096
+#: The longest CAN log input, bytes: a header and a dozen or more frames, enough for every
+#: path of the readers (header, frames, a bad record and the resync after it, a cut-off end)
+#: and of the replay (a VBOX epoch, chassis and wheel frames, foreign and short frames); a
+#: longer log only repeats frames, at the reader's cost per line.
+CAN_LOG_MAX_INPUT = 1024
+#: The seed drive's first frames: a VBOX epoch, chassis and wheel frames.
+SEED_LOG_FRAMES = 22
 
 
 @functools.cache
-def _can_log_seed(suffix: str) -> bytes:
-    """A short synthetic drive's log in one format (1 s with foreign traffic and a frame of
-    the wrong length), a text log cut after the last whole line within SEED_LOG_BYTES."""
+def _seed_drive() -> tuple:
+    """The frames of a 1 s synthetic drive with a foreign 29-bit frame and one of the wrong
+    length (``can.Message`` objects, in time order)."""
+    import can
+
     from tools.make_car_log import Blemishes, make_car_log
 
+    path = _scratch_dir() / "seed-drive.blf"
+    make_car_log(1, path, duration_s=1.0,
+                 blemishes=Blemishes(foreign_traffic=True, bad_dlc_frames=1))
+    with can.BLFReader(path) as frames:
+        drive = tuple(frames)
+    path.unlink()
+    return drive
+
+
+def _can_log_bytes(suffix: str, frames) -> bytes:
+    """``frames`` as a log in one format within :data:`CAN_LOG_MAX_INPUT` (a text log cut
+    after its last whole line there; a TRC log without the writer's plain comment lines,
+    which the reader skips)."""
+    from tools.make_car_log import write_messages
+
     path = _scratch_dir() / f"seed{suffix}"
-    make_car_log(1, path, duration_s=1.0, blemishes=Blemishes(foreign_traffic=True,
-                                                              bad_dlc_frames=1))
+    write_messages(frames, path)
     data = path.read_bytes()
     path.unlink()
-    if len(data) > SEED_LOG_BYTES and suffix != ".blf":
-        data = data[:data.rindex(b"\n", 0, SEED_LOG_BYTES) + 1]
+    if suffix == ".trc":
+        data = b"".join(line for line in data.splitlines(keepends=True)
+                        if not line.startswith(b";") or line.startswith(b";$"))
+    if len(data) > CAN_LOG_MAX_INPUT and suffix != ".blf":
+        data = data[:data.rindex(b"\n", 0, CAN_LOG_MAX_INPUT) + 1]
     return data
 
 
-def _can_log_seeds(suffix: str) -> list[bytes]:
-    data = _can_log_seed(suffix)
-    return [data, data[:len(data) // 2]]
+@functools.cache
+def _can_log_seeds(suffix: str) -> tuple[bytes, ...]:
+    """The drive's first frames; its later ones with the blemishes; the first seed cut in
+    half (a log that ends mid-record)."""
+    drive = _seed_drive()
+    head = drive[:SEED_LOG_FRAMES]
+    tail = drive[SEED_LOG_FRAMES // 2:SEED_LOG_FRAMES] + tuple(
+        m for m in drive[SEED_LOG_FRAMES:] if m.is_extended_id or m.dlc != 8)
+    first = _can_log_bytes(suffix, head)
+    return first, _can_log_bytes(suffix, tail), first[:len(first) // 2]
 
 
 def _can_log_gz_seeds() -> list[bytes]:
-    return [bytes([i]) + gzip.compress(_can_log_seed(suffix), mtime=0)
+    return [bytes([i]) + gzip.compress(_can_log_seeds(suffix)[0], mtime=0)
             for i, suffix in enumerate(CAN_LOG_SUFFIXES)]
 
 
@@ -149,6 +180,11 @@ def _course_seeds() -> list[bytes]:
 
 
 # ------------------------------------------------------------------ logs we write
+
+
+#: The longest telemetry log input: a few of the longest records (8 + 280 bytes) and more of
+#: the usual ones; the reader does the same for every record after that.
+TLOG_MAX_INPUT = 1024
 
 
 def _tlog(data: bytes) -> None:
@@ -245,18 +281,21 @@ _CONFIG = (ConfigError,)
 
 def harnesses() -> list[Harness]:
     logs = [Harness(f"can.log{suffix}", functools.partial(_can_log, suffix),
-                    functools.partial(_can_log_seeds, suffix), max_len=8192, budget_s=2.0,
+                    functools.partial(_can_log_seeds, suffix), max_len=CAN_LOG_MAX_INPUT,
+                    budget_s=2.0,
                     what=f"CanLogReader ({suffix}) -> frames -> car measurements")
             for suffix in CAN_LOG_SUFFIXES]
     return [
         *logs,
-        Harness("can.log.gz", _can_log_gz, _can_log_gz_seeds, max_len=8192, budget_s=2.0,
+        Harness("can.log.gz", _can_log_gz, _can_log_gz_seeds, max_len=CAN_LOG_MAX_INPUT,
+                budget_s=2.0,
                 what="the same, gzip-compressed (first byte: the format)"),
         Harness("preset.file", _preset, _preset_seeds, (ConfigError,), max_len=8192,
                 what="protocol.preset.load_preset of a TOML file"),
         Harness("course.file", _course, _course_seeds, (ConfigError,), max_len=8192,
                 what="groundstation.missions.course.load_course of a TOML file"),
-        Harness("tlog.read", _tlog, lambda: [_tlog_seed(), _tlog_seed()[:-7]], max_len=4096,
+        Harness("tlog.read", _tlog, lambda: [_tlog_seed(), _tlog_seed()[:-7]],
+                max_len=TLOG_MAX_INPUT,
                 what="groundstation.telemetry.tlog.read_tlog: a torn or garbled tlog"),
         Harness("traffic.lines", _traffic, lambda: [_TRAFFIC_SEED], max_len=2048,
                 what="parse_traffic_line over a serial traffic log's lines"),
