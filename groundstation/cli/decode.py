@@ -14,7 +14,8 @@ import json
 import re
 
 from protocol import nrf24, pwm, serial_messages, state_packets
-from protocol.errors import ChecksumError, ConfigError, DecodeError, TruncatedError
+from protocol.errors import ChecksumError, DecodeError, TruncatedError
+from protocol.pwm_key import read_pwm_key
 from protocol.serial_frame import FRAME_PWM, FRAME_STATE, decode_frame
 from protocol.wire_format import PwmFormat, WireFormat
 
@@ -34,7 +35,8 @@ def register(subparsers) -> None:
                         help="state/PWM format (default: binary; for frames, from the length); "
                              "'auth' is the authenticated PWM format")
     parser.add_argument("--key-file", default=None,
-                        help="32-byte PWM key as 64 hex characters, to check 'auth' tags")
+                        help="the PWM key file (64 hex characters, readable by its owner "
+                             "only, as quadgs fly --pwm-key takes it), to check 'auth' tags")
     parser.add_argument("--address-width", type=int, choices=(3, 4, 5), default=5,
                         help="esb: address width in bytes (default 5)")
     parser.add_argument("--crc-size", type=int, choices=(1, 2), default=2,
@@ -51,22 +53,9 @@ def parse_hex(tokens: list[str]) -> bytes:
         raise DecodeError(f"not hexadecimal bytes: {text!r}") from None
 
 
-def read_key_file(path: str) -> bytes:
-    """A 32-byte key stored as 64 hex characters."""
-    with open(path, encoding="ascii", errors="replace") as handle:
-        text = handle.read().strip()
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        key = b""
-    if len(key) != pwm.KEY_LEN:
-        raise ConfigError("a PWM key file holds 64 hexadecimal characters", source=path)
-    return key
-
-
 def run(args) -> int:
     data = parse_hex(args.hex)
-    key = read_key_file(args.key_file) if args.key_file else None
+    key = read_pwm_key(args.key_file) if args.key_file else None
     if args.kind == "state":
         result = decode_state_bytes(data, args.format or WireFormat.BINARY)
     elif args.kind == "pwm":

@@ -67,6 +67,11 @@ def test_authenticated_pwm_with_and_without_the_key(capsys, tmp_path):
     assert (unverified["counter"], unverified["command"], unverified["tag_ok"]) == (9, "arm", None)
     key_file = tmp_path / "pwm.key"
     key_file.write_text(KEY.hex() + "\n")
+    key_file.chmod(0o644)  # the key reader the flight uses refuses a key open to others
+    status, out, err = run(capsys, "pwm", "--format", "auth", "--key-file", str(key_file),
+                           payload)
+    assert status == 2 and out == "" and "chmod 600" in err and len(err.splitlines()) == 1
+    key_file.chmod(0o600)
     assert decoded(capsys, "pwm", "--format", "auth", "--key-file", str(key_file),
                    payload)["tag_ok"] is True
     key_file.write_text(bytes(32).hex())
