@@ -189,8 +189,14 @@ def summary_line(stats: dict, report) -> str:
             f"serial {s['bytes']} B ({s['corrupted']} corrupted), peer in "
             f"{report.bridge.bytes_in} B out {report.bridge.bytes_out} B dropped "
             f"{report.bridge.bytes_dropped} B; resyncs {g['resyncs']}; armed {d['armed']}, "
-            f"failsafe_events {d['failsafe_events']}, pwm_valid {d['pwm_valid']}; "
-            f"{report.lateness_text()}")
+            f"failsafe_events {d['failsafe_events']}, pwm_valid {d['pwm_valid']}, "
+            f"pwm_rejected {_rejected_text(d['pwm_rejected'])}; {report.lateness_text()}")
+
+
+def _rejected_text(rejected: dict) -> str:
+    """The commands the drone refused, in all and by cause: ``3 (replay 2, tag 1)``."""
+    causes = ", ".join(f"{cause} {n}" for cause, n in sorted(rejected.items()) if n)
+    return f"{sum(rejected.values())}" + (f" ({causes})" if causes else "")
 
 
 def _run(args: argparse.Namespace) -> int:

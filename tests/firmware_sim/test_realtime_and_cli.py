@@ -103,8 +103,12 @@ def test_the_summary_keeps_the_late_events_and_ends_with_the_lateness_histogram(
     report = realtime.RunReport(sim_s=2.0, wall_s=2.0, reason="duration", late_us_max=12_345,
                                 late_events=6, bridge=bridge,
                                 late_histogram=(994, 3, 2, 0, 1, 0, 0, 0), late_max_at_s=1.25)
-    line = cli.summary_line(vehicle.stats(), report)
+    stats = vehicle.stats()
+    line = cli.summary_line(stats, report)
     assert line.startswith("quadsim: stopped (duration) after 2.0 s: radio sent 0")
+    assert "pwm_valid 0, pwm_rejected 0;" in line
+    stats["drone"]["pwm_rejected"] = {"tag": 1, "replay": 2, "malformed": 0}
+    assert "pwm_rejected 3 (replay 2, tag 1);" in cli.summary_line(stats, report)
     assert "peer in 10 B out 20 B dropped 0 B" in line
     assert line.endswith("max late 12345 us at 1.25 s (6 late events); late histogram ms "
                          "<=1:994 1-2:3 "
