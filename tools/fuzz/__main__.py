@@ -10,7 +10,8 @@
 box leaves out are named); ``--runs N``
 runs each target for N inputs instead (``--runs 1000000`` is the acceptance run).  The engine
 is atheris (coverage-guided, one child process per target) when it is installed, else the
-seeded random mutator (say so on the first line).  One line per target: inputs, rate, coverage
+seeded random mutator (say so on the first line).  One line per target: inputs, rate and
+wall time, rate per CPU second and CPU time, coverage
 (atheris: libFuzzer's edges ``cov`` and features ``ft``, the corpus size), verdict; a violation
 prints the input and the traceback.  Exit status 0 when every target kept the invariant, 1
 otherwise, 2 on bad arguments.
