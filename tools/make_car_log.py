@@ -4,13 +4,14 @@
 
     python tools/make_car_log.py --seed 1 --duration 120 --out drive.blf --truth drive_truth.csv
 
-The drive and its sensor errors come from :mod:`tools.car_drive`; each measurement is encoded
-with the DBC codec (:mod:`protocol.can_dbc`) as the car's bus carries it (PROTOCOL.md §6): a
-VBOX epoch at 10 Hz as 0x301, 0x302 and 0x303, :data:`EPOCH_FRAME_SPACING_US` apart (0x301 alone,
-zeroed, without a fix), and the chassis frames 0x180 (with its alive counter) and 0x181 at
-100 Hz.  The log's format follows the suffix of ``--out`` (``.asc .blf .csv .log .trc``, each
-optionally ``.gz``); its first frame is the drive's t = 0 at :data:`LOG_START_UTC`, so a
-replay re-based to its first frame is on the truth's clock.
+The drive and its sensor errors come from :mod:`tools.car_drive` and :mod:`tools.car_sensors`;
+each measurement is encoded with the DBC codec (:mod:`protocol.can_dbc`) as the car's bus
+carries it (PROTOCOL.md §6): a VBOX epoch at 10 Hz as 0x301, 0x302 and 0x303,
+:data:`EPOCH_FRAME_SPACING_US` apart (0x301 alone, zeroed, without a fix), and the chassis
+frames 0x180 (with its alive counter) and 0x181 at 100 Hz. The log's format follows the suffix
+of ``--out`` (``.asc .blf .csv .log .trc``, each optionally ``.gz``); its first frame is the
+drive's t = 0 at :data:`LOG_START_UTC`, so a replay re-based to its first frame is on the
+truth's clock.
 
 Blemishes for robustness tests, off by default: ``--drop P`` loses each frame with probability
 P; ``--foreign-traffic`` adds other ECUs' frames (identifiers no DBC here names, one of them
@@ -60,12 +61,8 @@ from protocol.cli import (  # noqa: E402
     run_cli,
 )
 from protocol.errors import ConfigError  # noqa: E402
-from tools.car_drive import (  # noqa: E402
-    SensorModel,
-    car_measurements,
-    generate_drive,
-    write_truth_csv,
-)
+from tools.car_drive import generate_drive, write_truth_csv  # noqa: E402
+from tools.car_sensors import SensorModel, car_measurements  # noqa: E402
 
 #: The log's t = 0: a winter morning on the ice.
 LOG_START_UTC = datetime(2024, 2, 14, 9, 0, 0, tzinfo=UTC)

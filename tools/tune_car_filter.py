@@ -41,7 +41,8 @@ from groundstation.follow.measurements import CarEstimate, CarMeasurement, GnssF
 from groundstation.follow.pointing import GimbalPointer, point_ned, pointing_error_rad
 from groundstation.follow.shortest_path import FollowConfig, FollowReference
 from protocol.cli import OneLineParser, nonneg_float, nonneg_int, positive_float, run_cli
-from tools.car_drive import DriveTruth, SensorModel, car_measurements, generate_drive
+from tools.car_drive import DriveTruth, generate_drive
+from tools.car_sensors import SensorModel, car_measurements
 
 #: Most of the VBOX's 0.85 m per axis slow instead of white (see SensorModel).
 SLOW_GNSS = SensorModel(gnss_white_m=0.3, gnss_drift_m=0.79)

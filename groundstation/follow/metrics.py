@@ -29,7 +29,7 @@ import numpy as np
 from .measurements import CarEstimate, GnssFix
 from .pointing import GimbalAngles, pointing_error_rad
 
-#: The VBOX fix's age when it is sent (tools/car_drive.py's SensorModel), s.
+#: The VBOX fix's age when it is sent (tools/car_sensors.py's SensorModel), s.
 GNSS_LATENCY_S = 0.02
 #: After a rate-limited command, steps (10 ms) the gimbal device is given to catch up.
 SETTLE_STEPS = 100

@@ -6,7 +6,8 @@ import can
 import pytest
 
 from groundstation.can.source import open_car_source
-from tools.car_drive import car_measurements, generate_drive
+from tools.car_drive import generate_drive
+from tools.car_sensors import car_measurements
 from tools.make_car_log import measurement_frames
 
 

@@ -9,14 +9,9 @@ import pytest
 from groundstation.follow.measurements import ChassisMotion, GnssFix, WheelSpeeds
 from protocol.cli import run_cli
 from protocol.errors import ConfigError
-from tools import car_drive
-from tools.car_drive import (
-    SensorModel,
-    car_measurements,
-    generate_drive,
-    read_truth_csv,
-    write_truth_csv,
-)
+from tools import car_drive, car_sensors
+from tools.car_drive import generate_drive, read_truth_csv, write_truth_csv
+from tools.car_sensors import SensorModel, car_measurements
 
 DT = 0.01
 
@@ -103,7 +98,7 @@ def test_measurements_are_time_ordered_at_their_rates(drives):
 def _fix_errors(truth, sensors, seeds):
     errs = []
     for seed in seeds:
-        fixes = car_drive._gnss_fixes(truth, sensors, np.random.default_rng(seed))
+        fixes = car_sensors._gnss_fixes(truth, sensors, np.random.default_rng(seed))
         k = np.array([(f.t_us - round(sensors.gnss_latency_s * 1e6)) // 10_000 for f in fixes])
         n, e, _ = pymap3d.geodetic2ned([f.lat_deg for f in fixes], [f.lon_deg for f in fixes],
                                        [f.alt_m for f in fixes], truth.origin_lat_deg,

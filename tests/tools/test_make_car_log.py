@@ -13,7 +13,8 @@ import pytest
 
 from groundstation.follow.measurements import ChassisMotion, GnssFix, WheelSpeeds
 from protocol.cli import run_cli
-from tools.car_drive import SensorModel, car_measurements, generate_drive
+from tools.car_drive import generate_drive
+from tools.car_sensors import SensorModel, car_measurements
 from tools.make_car_log import EPOCH_FRAME_SPACING_US, LOG_START_UTC, main, make_car_log
 
 SEED = 3

@@ -8,7 +8,7 @@ from groundstation.follow.complementary import CarComplementaryFilter, CfGains
 from groundstation.follow.ekf import CarEkf
 from protocol.cli import run_cli
 from tools import tune_car_filter as tune
-from tools.car_drive import SensorModel
+from tools.car_sensors import SensorModel
 
 SEEDS = (1, 2, 3)
 

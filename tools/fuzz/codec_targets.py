@@ -1,5 +1,5 @@
 """Fuzz harnesses of the wire codecs: the radio packet, state and PWM payloads in every format,
-the serial framer and its messages, the MAVLink adapter, CAN frames, and the two firmware
+the serial framer and its messages, CAN frames, and the two firmware
 decoders that take bytes off the air (the drone's ACK payloads, the ground MCU's L/Q stages).
 
 Where one harness covers several configurations, the input's first byte chooses one (the
@@ -16,7 +16,6 @@ import numpy as np
 
 from protocol import nrf24, pwm, serial_frame, serial_messages, state_packets
 from protocol.errors import DecodeError
-from protocol.mavlink import MavlinkCodec, SigningKey, mavlink_messages
 from protocol.serial_frame import Frame, SerialFramer
 from protocol.wire_format import PwmFormat, WireFormat
 from tools import fuzz_codecs
@@ -33,7 +32,7 @@ def _rng(salt: int) -> np.random.Generator:
     return np.random.default_rng([SEED, salt])
 
 
-def _chunks(data: bytes, most: int = 8):
+def chunks(data: bytes, most: int = 8):
     """``data`` in pieces of 1..``most`` bytes, the sizes taken from the data itself."""
     pos = 0
     while pos < len(data):
@@ -165,7 +164,7 @@ def _framer(data: bytes) -> None:
     """Fed in uneven chunks, the framer never raises, never holds more than one maximal
     frame, and counts no more frames than there were delimiters."""
     framer = SerialFramer()
-    for chunk in _chunks(data):
+    for chunk in chunks(data):
         framer.feed(chunk)
         while framer.next_frame() is not None:
             pass
@@ -205,81 +204,6 @@ def _typed_message_seeds() -> list[bytes]:
             bytes([4]) + serial_messages.ErrorReport(3, "TX FIFO full").encode()]
 
 
-# ------------------------------------------------------------------ MAVLink
-
-
-@functools.cache
-def _mavlink_seed_packets() -> list[bytes]:
-    """A few packets of what a vehicle sends, unsigned and signed."""
-    m = mavlink_messages()
-    out = []
-    for signing in (None, SigningKey(KEY)):
-        codec = MavlinkCodec(1, 1, signing=signing)
-        mav = codec.mav
-        for msg in (mav.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_GENERIC, 0, 4, 3),
-                    mav.attitude_encode(1000, 0.1, -0.2, 1.5, 0.01, 0.02, 0.03),
-                    mav.local_position_ned_encode(1000, 1.0, 2.0, -3.0, 0.1, 0.2, 0.3),
-                    mav.statustext_encode(4, b"failsafe: LAND"),
-                    mav.command_ack_encode(400, 0),
-                    mav.param_value_encode(b"FS_GCS_TIMEOUT", 5.0, 9, 43, 7)):
-            out.append(codec.encode(msg, now_unix_us=1_760_000_000_000_000))
-    return out
-
-
-def _mavlink_stream(signed: bool, data: bytes) -> None:
-    """Bytes of a stream in uneven chunks: packets out or garbage counted, the parser's
-    buffer bounded by one maximal packet."""
-    codec = MavlinkCodec(255, 190, signing=SigningKey(KEY) if signed else None)
-    for chunk in _chunks(data, MAVLINK_MOST_CHUNK):
-        codec.feed(chunk, now_unix_us=1_760_000_000_000_000)
-        while codec.next_message() is not None:
-            pass
-        _check_mavlink_buffer(codec)
-
-
-def _mavlink_datagrams(data: bytes) -> None:
-    """Datagrams (a length byte, then that many bytes) to a signing endpoint."""
-    codec = MavlinkCodec(255, 190, signing=SigningKey(KEY))
-    pos = 0
-    while pos < len(data):
-        size = data[pos]
-        codec.feed_datagram(data[pos + 1:pos + 1 + size], now_unix_us=1_760_000_000_000_000)
-        pos += 1 + size
-        while codec.next_message() is not None:
-            pass
-        if codec.pending_bytes != 0:
-            raise InvariantViolation("a datagram's partial packet was kept for the next one")
-
-
-#: The longest MAVLink 2 packet: header 10, payload 255, CRC 2, signature 13.
-MAVLINK_MAX_PACKET = 280
-#: A MAVLink input holds two of the longest packets and a little more: past that, a longer
-#: input only repeats what two packets and the garbage between them exercise, at a cost
-#: per byte (pymavlink's parser is Python).
-MAVLINK_MAX_INPUT = 640
-#: A stream's chunks (1..this many bytes): most packets still arrive split across feeds,
-#: in a tenth of the feeds 1..8-byte pieces would take.
-MAVLINK_MOST_CHUNK = 64
-
-
-def _check_mavlink_buffer(codec: MavlinkCodec) -> None:
-    held = codec.pending_bytes
-    if held > MAVLINK_MAX_PACKET:
-        raise InvariantViolation(f"the MAVLink parser holds {held} bytes")
-
-
-def _mavlink_stream_seeds() -> list[bytes]:
-    packets = _mavlink_seed_packets()
-    half = len(packets) // 2
-    return [b"".join(packets[:half]), b"".join(packets[half:]), packets[0] + b"\xfd\x00junk"]
-
-
-def _mavlink_datagram_seeds() -> list[bytes]:
-    packets = _mavlink_seed_packets()
-    return [b"".join(bytes([len(p)]) + p for p in packets[i:i + 3])
-            for i in range(0, len(packets), 3)]
-
-
 # ------------------------------------------------------------------ CAN frames
 
 
@@ -307,7 +231,8 @@ def _can_frame(data: bytes) -> None:
 
 def _can_frame_seeds() -> list[bytes]:
     """One frame of each identifier a short synthetic drive sends."""
-    from tools.car_drive import car_measurements, generate_drive
+    from tools.car_drive import generate_drive
+    from tools.car_sensors import car_measurements
     from tools.make_car_log import measurement_frames
 
     codec = _can_codec()
@@ -393,15 +318,6 @@ def harnesses() -> list[Harness]:
                 what="decode_frame then decode_message, one frame"),
         Harness("serial.payload", _typed_message, _typed_message_seeds, _DECODE, max_len=96,
                 what="decode_message of each frame type's payload"),
-        Harness("mavlink.stream", functools.partial(_mavlink_stream, False),
-                _mavlink_stream_seeds, max_len=MAVLINK_MAX_INPUT,
-                what="protocol.mavlink.MavlinkCodec.feed, unsigned: bounded parser"),
-        Harness("mavlink.stream.signed", functools.partial(_mavlink_stream, True),
-                _mavlink_stream_seeds, max_len=MAVLINK_MAX_INPUT,
-                what="MavlinkCodec.feed with a signing key (verifier on every packet)"),
-        Harness("mavlink.datagram", _mavlink_datagrams, _mavlink_datagram_seeds,
-                max_len=MAVLINK_MAX_INPUT,
-                what="MavlinkCodec.feed_datagram, signed: nothing kept across datagrams"),
         Harness("can.frame", _can_frame, _can_frame_seeds, _DECODE, max_len=16,
                 what="protocol.can_dbc.CanDbcCodec.decode over the shipped DBCs"),
         Harness("drone.ack_payload", _ack_decoder, _pwm_seeds, max_len=200,

@@ -3,7 +3,8 @@ tools/make_car_log.py, shared by the CAN tests (each made once per session)."""
 
 import pytest
 
-from tools.car_drive import car_measurements, generate_drive
+from tools.car_drive import generate_drive
+from tools.car_sensors import car_measurements
 from tools.make_car_log import make_car_log
 
 SEED = 1

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from tools.car_drive import SensorModel
+from tools.car_sensors import SensorModel
 from tools.tune_car_filter import run_filter
 
 #: sensors that tell the truth, bar the latency

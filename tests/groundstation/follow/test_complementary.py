@@ -10,7 +10,7 @@ from groundstation.follow.geodesy import GeodeticOrigin
 from groundstation.follow.measurements import ChassisMotion, GnssFix, WheelSpeeds
 from protocol.errors import ConfigError
 from tests.groundstation.follow.helpers import PERFECT, fused_errors
-from tools.car_drive import SensorModel
+from tools.car_sensors import SensorModel
 from tools.tune_car_filter import make_case, rms, run_filter
 
 ORIGIN = GeodeticOrigin(55.8712, 12.864, 38.0)

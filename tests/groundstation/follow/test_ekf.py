@@ -10,7 +10,7 @@ from groundstation.follow.ekf import N_STATES, CarEkf, _EkfState
 from groundstation.follow.fusion import FusionStep, GnssObservation
 from groundstation.follow.geodesy import GeodeticOrigin
 from tests.groundstation.follow.helpers import PERFECT, fused_errors
-from tools.car_drive import SensorModel
+from tools.car_sensors import SensorModel
 from tools.tune_car_filter import make_case, rms
 
 ORIGIN = GeodeticOrigin(55.8712, 12.864, 38.0)
