@@ -41,7 +41,7 @@ from protocol.cli import (
     run_cli,
 )
 from protocol.errors import ConfigError
-from protocol.pwm_key import read_pwm_key
+from protocol.pwm_key import AcceptedCounterStore, read_pwm_key
 from protocol.wire_format import WireFormat
 
 VEHICLES = ("arduino", "pixhawk")
@@ -90,7 +90,8 @@ def build_parser() -> OneLineParser:
                    help="probability that a serial byte is garbled")
     p.add_argument("--pwm-key", type=Path, metavar="FILE",
                    help="accept only motor commands signed with this 32-byte key: a file of "
-                        "64 hex characters readable by its owner only")
+                        "64 hex characters readable by its owner only (the last accepted "
+                        "counter is kept beside it in FILE.accepted)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--realtime", action="store_true", help="paced to the wall clock "
                       "(the default)")
@@ -153,13 +154,18 @@ def _build(args: argparse.Namespace):
     parse_loss(args.loss)                  # fail on a bad model before anything starts
     params = load_preset(args.preset, setup=args.setup)
     spikes = None if args.spikes is None else SpikeSpec.parse(args.spikes)
-    key = read_pwm_key(args.pwm_key) if args.pwm_key is not None else None
+    key = memory = None
+    if args.pwm_key is not None:
+        key = read_pwm_key(args.pwm_key)
+        # the drone's EEPROM: its last accepted counter outlives this process
+        memory = AcceptedCounterStore.beside(args.pwm_key, key)
     scheduler = Scheduler()
     vehicle = ArduinoVehicle(scheduler, params, fmt=args.fmt, data_rate=args.data_rate,
                              loss=args.loss, seed=args.seed,
                              failsafe_timeout_s=args.failsafe_timeout, baud=args.baud,
                              serial_byte_error_rate=args.serial_error_rate, auth_key=key,
-                             estimator=args.estimator, rig=args.rig, spikes=spikes)
+                             estimator=args.estimator, rig=args.rig, spikes=spikes,
+                             counter_memory=memory)
     return scheduler, vehicle
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from firmware_sim.estimation import thesis_design, zoh_design
+from firmware_sim.mcu.ack_decoder import CounterMemory
 from firmware_sim.mcu.drone import DroneConfig, DroneMcu
 from firmware_sim.mcu.estimator_source import DEFAULT_RATE_CUTOFF_HZ, EstimatorStateSource
 from firmware_sim.mcu.ground import GroundConfig, GroundMcu
@@ -63,6 +64,9 @@ class ArduinoVehicle:
         flight); otherwise on the ground, disarmed.
     auth_key : bytes, optional
         32-byte key: the drone accepts only authenticated PWM payloads.
+    counter_memory : CounterMemory, optional
+        With ``auth_key``: the drone's EEPROM for the last accepted counter, kept across its
+        reboots (:class:`protocol.pwm_key.AcceptedCounterStore`).
     mcu_hz : float, optional
         Override the preset's drone loop rate (loop-rate experiments).
     drone_compute_us, ground_packet_cost_us, ground_frame_cost_us : int, optional
@@ -90,7 +94,7 @@ class ArduinoVehicle:
                  drone_compute_us: int | None = None, ground_packet_cost_us: int | None = None,
                  ground_frame_cost_us: int | None = None, estimator: str = "kf",
                  rate_cutoff_hz: float = DEFAULT_RATE_CUTOFF_HZ, rig: str | None = None,
-                 spikes: SpikeSpec | None = None):
+                 spikes: SpikeSpec | None = None, counter_memory: CounterMemory | None = None):
         if not failsafe_timeout_s > 0:
             raise ConfigError(f"failsafe timeout must be positive, got {failsafe_timeout_s!r} s",
                               source="vehicle", key="failsafe_timeout_s")
@@ -138,7 +142,7 @@ class ArduinoVehicle:
                               self.plant.apply_pwm, drone_cfg,
                               self.plant.actuation.motors_off_pwm().tolist(),
                               battery_sense=None if params.power is None else
-                              self._battery_now_v)
+                              self._battery_now_v, counter_memory=counter_memory)
 
     def _battery_now_v(self) -> float:
         """The pack's voltage now, V: the drone's loop reads it at events that do not advance

@@ -13,11 +13,20 @@ lives in a file beside the key (``FILE.counter``), written ahead of use in block
 (:class:`CounterStore`): the file always holds a counter at least as high as any sent, a crash
 at worst skips the unused rest of a block, and the control loop writes it once per block, not
 once per command.
+
+The drone must remember too: a drone that forgot its last accepted counter when it rebooted
+would take a replay of every command ever captured, for as long as the real ground station is
+silent.  A real MCU keeps that counter in EEPROM; the emulated drone (``quadsim --pwm-key
+FILE``) keeps it in ``FILE.accepted`` (:class:`AcceptedCounterStore`), with a fingerprint of the
+key so that a new key starts afresh.  It is written once every ``block`` accepted commands, so
+after a reboot a replay can reach at most the commands of the last block (one second at
+100 Hz), and only until the real ground station's next command.
 """
 
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import stat
 import string
@@ -32,6 +41,9 @@ TOO_OPEN = 0o077
 MAX_KEY_FILE_BYTES = 4096
 #: Counters reserved per write of the counter file: 10 000 commands, 100 s at 100 Hz.
 COUNTER_BLOCK = 10_000
+#: Accepted commands per write of the drone's counter: one second at 100 Hz (an EEPROM cell
+#: takes about 100 000 writes; spread over a kilobyte's records that is months of flight).
+ACCEPTED_BLOCK = 100
 _HEX = frozenset(string.hexdigits)
 
 
@@ -133,19 +145,112 @@ class CounterStore:
             The file cannot be written.
         """
         reserved = min(int(counter) + self.block - 1, COUNTER_MAX)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-            with os.fdopen(fd, "w", encoding="ascii") as handle:
-                handle.write(f"{reserved}\n")
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, self.path)
-        except OSError as exc:
-            raise ConfigError(f"cannot write the PWM counter ({exc.strerror or exc})",
-                              source=str(self.path)) from None
+        _replace_file(self.path, f"{reserved}\n", what="PWM counter", durable=True)
         self.writes += 1
         return reserved
+
+
+class AcceptedCounterStore:
+    """The drone's memory of the last PWM counter it accepted with one key, in a file.
+
+    The file holds the key's fingerprint and a counter.  It is rewritten, by rename, when an
+    accepted counter is ``block`` past the one on file; it is not flushed to disk, because it
+    stands for the MCU's EEPROM, which the death of the drone's process (its power cut) must
+    not lose, and a process's writes outlive it.
+
+    Parameters
+    ----------
+    path : path
+        The file (created, mode 0600, at the first write).
+    key : bytes
+        The key whose counters it keeps: a file of another key's is none of this one's.
+    block : int
+        Accepted commands per write.
+
+    Attributes
+    ----------
+    writes, write_errors : int
+        Writes done, and writes that failed (counted, never raised: the drone flies on).
+    """
+
+    def __init__(self, path: str | os.PathLike, key: bytes, *, block: int = ACCEPTED_BLOCK):
+        if block < 1:
+            raise ConfigError("a counter block holds at least one counter", source=str(path))
+        self.path = Path(path)
+        self.block = int(block)
+        tagged = b"quadstack accepted pwm counter\0" + bytes(key)
+        self.fingerprint = hashlib.sha256(tagged).hexdigest()[:16]
+        self.written: int | None = None
+        self.writes = self.write_errors = 0
+
+    @classmethod
+    def beside(cls, key_path: str | os.PathLike, key: bytes, **kwargs) -> AcceptedCounterStore:
+        """The store of the key in ``key_path``: ``KEYFILE.accepted``."""
+        key_path = Path(key_path)
+        return cls(key_path.with_name(key_path.name + ".accepted"), key, **kwargs)
+
+    def load(self) -> int | None:
+        """The counter on file for this key, None when there is none (no file, another key's).
+
+        Raises
+        ------
+        ConfigError
+            The file is unreadable or damaged: which counters were accepted is unknown, and
+            accepting any would open the drone to every captured command.
+        """
+        try:
+            text = self.path.read_text(encoding="ascii")
+        except FileNotFoundError:
+            return None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"cannot read the drone's PWM counter ({exc.__class__.__name__})",
+                              source=str(self.path)) from None
+        parts = text.split()
+        if (len(parts) != 2 or not (parts[1].isascii() and parts[1].isdigit())
+                or int(parts[1]) > COUNTER_MAX):
+            raise ConfigError("the drone's PWM counter file is damaged, so the counters it "
+                              "accepted are unknown: delete it only with a new key",
+                              source=str(self.path))
+        if parts[0] != self.fingerprint:
+            return None
+        self.written = int(parts[1])
+        return self.written
+
+    def remember(self, counter: int) -> None:
+        """Note an accepted ``counter``; written when it is a block past the one on file."""
+        if self.written is not None and counter < self.written + self.block:
+            return
+        try:
+            _replace_file(self.path, f"{self.fingerprint} {int(counter)}\n",
+                          what="drone's PWM counter", durable=False)
+        except ConfigError:
+            self.write_errors += 1
+            return
+        self.written = int(counter)
+        self.writes += 1
+
+
+def _replace_file(path: Path, text: str, *, what: str, durable: bool) -> None:
+    """Write ``text`` to a temporary file beside ``path`` and rename it over ``path``, so the
+    file is never seen half written; ``durable``: flushed to disk first (a power cut keeps it).
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be written.
+    """
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w", encoding="ascii") as handle:
+            handle.write(text)
+            if durable:
+                handle.flush()
+                os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise ConfigError(f"cannot write the {what} ({exc.strerror or exc})",
+                          source=str(path)) from None
 
 
 def open_signer(key_path: str | os.PathLike, *, block: int = COUNTER_BLOCK) -> PwmSigner:

@@ -26,7 +26,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from firmware_sim.mcu.ack_decoder import AckPayloadDecoder
+from firmware_sim.mcu.ack_decoder import AckPayloadDecoder, CounterMemory
 from firmware_sim.mcu.failsafe import LinkFailsafe
 from firmware_sim.mcu.state_source import StateSource
 from firmware_sim.radio import Nrf24Chip
@@ -108,12 +108,16 @@ class DroneMcu:
     battery_sense : callable, optional
         ``battery_sense()`` returns the pack voltage now, V (the divider on an analog pin);
         without it Q carries ``config.vbat_v``.
+    counter_memory : CounterMemory, optional
+        With ``config.auth_key``: the EEPROM that keeps the last accepted PWM counter across
+        reboots (see :class:`~firmware_sim.mcu.ack_decoder.AckPayloadDecoder`).
     """
 
     def __init__(self, scheduler: Scheduler, chip: Nrf24Chip, source: StateSource,
                  esc_output: Callable[[Sequence[int]], object], config: DroneConfig,
                  motors_off_pwm_us: Sequence[int] = (1000, 1000, 1000, 1000),
-                 battery_sense: Callable[[], float] | None = None):
+                 battery_sense: Callable[[], float] | None = None,
+                 counter_memory: CounterMemory | None = None):
         self.config = config
         self.battery_sense = battery_sense
         self.chip = chip
@@ -124,7 +128,7 @@ class DroneMcu:
         now = scheduler.now_us()
         self.failsafe = LinkFailsafe(config.failsafe_timeout_us, fmt=config.fmt,
                                      armed=config.armed, now_us=now)
-        self.decoder = AckPayloadDecoder(config.fmt, config.auth_key)
+        self.decoder = AckPayloadDecoder(config.fmt, config.auth_key, counter_memory)
         self.seq = 0
         self.cycles = 0
         self.overruns = 0

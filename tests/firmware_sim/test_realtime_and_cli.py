@@ -158,3 +158,15 @@ def test_key_files_must_hold_64_hex_characters(tmp_path, capsys):
     assert cli.read_pwm_key(good) == b"\x11" * 32
     assert cli.main(["--pwm-key", str(tmp_path / "missing"), "--lockstep",
                      "--duration", "0.1"]) == 2
+
+
+def test_a_damaged_memory_of_accepted_counters_is_refused_in_one_line(tmp_path, capsys):
+    key = tmp_path / "pwm.key"
+    key.write_text("11" * 32 + "\n")
+    key.chmod(0o600)
+    (tmp_path / "pwm.key.accepted").write_text("not a counter\n")
+    assert cli.main(["--pwm-key", str(key), "--lockstep", "--duration", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "damaged" in err and "pwm.key.accepted" in err and err.count("\n") == 1
+    (tmp_path / "pwm.key.accepted").unlink()
+    assert cli.main(["--pwm-key", str(key), "--lockstep", "--duration", "0.1"]) == 0

@@ -56,6 +56,9 @@ def test_quadsim_killed_mid_flight_then_restarted(tmp_path):
     assert first["link"]["pwm_auth"] is True and first["link"]["sent"] > 0  # it was flying
     assert ended_after_s < 5.0
     counter_after_first = int((tmp_path / "pwm.key.counter").read_text())
+    # the killed drone's EEPROM: a counter it accepted, below the ground station's reserve
+    accepted_after_first = int((tmp_path / "pwm.key.accepted").read_text().split()[1])
+    assert 0 < accepted_after_first <= counter_after_first
     sim, pty = start_quadsim(key)
     try:
         gs = quadgs("--serial", pty, "--pwm-key", str(key), "--keys", "t,wait:1,h,l",
@@ -68,6 +71,10 @@ def test_quadsim_killed_mid_flight_then_restarted(tmp_path):
     second = json.loads(out)
     assert second["max_alt_m"] > 0.8 and second["final_mode"] == "LANDED"
     assert int((tmp_path / "pwm.key.counter").read_text()) > counter_after_first
+    # the rebooted drone started above its remembered counter, and the restarted ground
+    # station's counters were above that: none of its commands was taken for a replay
+    assert "replay" not in summary.split("pwm_rejected", 1)[1].split(";", 1)[0]
+    assert int((tmp_path / "pwm.key.accepted").read_text().split()[1]) > counter_after_first
     print(f"\nquadsim killed: quadgs ended in {ended_after_s:.2f} s: {first['end_reason']}, "
           f"{first['error']!r}, stderr {err!r}; "
           f"restarted drone flown to {second['max_alt_m']:.2f} m; {summary.strip()}")

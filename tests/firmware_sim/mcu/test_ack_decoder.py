@@ -72,3 +72,55 @@ def test_any_bytes_decode_or_count_never_raise(payload, mode):
     assert set(dec.rejected) == set(REJECT_CAUSES)
     if result is not None and mode == "binary":
         assert encode_pwm(result, "binary") == payload    # accepted means it round-trips
+
+
+def captured_flight(n: int) -> list[bytes]:
+    signer = PwmSigner(KEY)
+    return [signer.sign(PwmCommand(i % 256, (1400,) * 4)) for i in range(n)]
+
+
+def test_a_rebooted_drone_takes_replays_of_at_most_its_last_block(tmp_path):
+    from protocol.pwm_key import AcceptedCounterStore
+
+    flight = captured_flight(250)                     # counters 1..250, all seen by an attacker
+    store = AcceptedCounterStore(tmp_path / "pwm.key.accepted", KEY, block=100)
+    before = AckPayloadDecoder("binary", auth_key=KEY, counter_memory=store)
+    assert all(before.decode(p) is not None for p in flight)
+    assert store.writes == 3 and store.written == 201   # written at 1, 101 and 201
+    # the drone reboots while the ground station is silent; the attacker replays everything
+    after = AckPayloadDecoder("binary", auth_key=KEY, counter_memory=AcceptedCounterStore(
+        tmp_path / "pwm.key.accepted", KEY, block=100))
+    taken = [p for p in flight if after.decode(p) is not None]
+    assert taken == flight[201:]                      # the 49 past the counter on file
+    assert after.rejected["replay"] == 201
+    # a drone that forgets takes the whole captured flight
+    forgetful = AckPayloadDecoder("binary", auth_key=KEY)
+    assert sum(forgetful.decode(p) is not None for p in flight) == 250
+
+
+def test_the_remembered_counter_is_the_keys_own_and_a_damaged_file_is_refused(tmp_path):
+    from protocol.pwm_key import AcceptedCounterStore
+
+    path = tmp_path / "pwm.key.accepted"
+    first = AckPayloadDecoder("binary", auth_key=KEY,
+                              counter_memory=AcceptedCounterStore(path, KEY, block=10))
+    assert first.decode(captured_flight(1)[0]) is not None
+    other_key = bytes(range(1, 33))
+    # a new key's counters start at 1: another key's memory must not refuse them
+    fresh = AckPayloadDecoder("binary", auth_key=other_key,
+                              counter_memory=AcceptedCounterStore(path, other_key))
+    assert fresh.decode(PwmSigner(other_key).sign(PwmCommand(1, (1400,) * 4))) is not None
+    path.write_text("garbage\n")
+    with pytest.raises(ConfigError, match="damaged"):
+        AckPayloadDecoder("binary", auth_key=KEY, counter_memory=AcceptedCounterStore(path, KEY))
+
+
+def test_a_memory_that_cannot_be_written_is_counted_and_the_drone_flies_on(tmp_path):
+    from protocol.pwm_key import AcceptedCounterStore
+
+    (tmp_path / "gone").mkdir()
+    store = AcceptedCounterStore(tmp_path / "gone" / "pwm.key.accepted", KEY, block=1)
+    dec = AckPayloadDecoder("binary", auth_key=KEY, counter_memory=store)
+    (tmp_path / "gone").rmdir()                     # the memory fails after the boot
+    assert all(dec.decode(p) is not None for p in captured_flight(3))
+    assert store.write_errors == 3 and store.writes == 0 and dec.valid == 3
