@@ -78,3 +78,33 @@ def test_the_command_line_lists_targets_and_refuses_an_unknown_one(capsys):
     assert "can.log.blf" in capsys.readouterr().out
     assert fuzz_main(["--engine", "random", "--runs", "50", "--target", "pwm.payload"]) == 0
     assert "1 of 1 targets run kept the invariant (random)" in capsys.readouterr().out
+
+
+def test_writing_the_seeds_replaces_the_generated_ones_and_keeps_the_hand_kept(tmp_path,
+                                                                              monkeypatch):
+    from tools.fuzz import harness as harness_module
+
+    monkeypatch.setattr(harness_module, "CORPUS_DIR", tmp_path)
+    h = Harness("test.seeds", lambda data: None, lambda: [b"a", b"b", b"a"])
+    h.corpus_dir.mkdir()
+    (h.corpus_dir / "seed-007").write_bytes(b"stale")
+    (h.corpus_dir / "crash-of-size-zero").write_bytes(b"")      # a finding kept by hand
+    assert harness_module.write_seeds(h) == 2
+    assert sorted(p.name for p in h.corpus_dir.iterdir()) == [
+        "crash-of-size-zero", "seed-000", "seed-001"]
+    assert sorted(h.corpus()) == [b"", b"a", b"b"]
+
+
+def test_the_asc_seeds_carry_the_drives_date_not_the_wall_clocks():
+    import can
+
+    from tools.fuzz import file_targets
+
+    seed = harness_named("can.log.asc").seeds()[0]
+    assert seed.startswith(file_targets.ASC_SEED_DATE + b"\n")
+    # python-can still reads the drive's first frames from it after its header was replaced
+    path = file_targets._scratch("seed.asc", seed)
+    with can.ASCReader(path) as reader:
+        frames = [(m.arbitration_id, bytes(m.data)) for m in reader]
+    drive = [(m.arbitration_id, bytes(m.data)) for m in file_targets._seed_drive()]
+    assert len(frames) > 10 and frames == drive[:len(frames)]

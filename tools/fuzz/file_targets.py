@@ -97,6 +97,8 @@ def _can_log_gz(data: bytes) -> None:
 CAN_LOG_MAX_INPUT = 1024
 #: The seed drive's first frames: a VBOX epoch, chassis and wheel frames.
 SEED_LOG_FRAMES = 22
+#: An ASC seed's header date: the drive's start (``tools.make_car_log.LOG_START_UTC``).
+ASC_SEED_DATE = b"date Wed Feb 14 09:00:00.000 2024"
 
 
 @functools.cache
@@ -129,6 +131,9 @@ def _can_log_bytes(suffix: str, frames) -> bytes:
     if suffix == ".trc":
         data = b"".join(line for line in data.splitlines(keepends=True)
                         if not line.startswith(b";") or line.startswith(b";$"))
+    if suffix == ".asc" and data.startswith(b"date "):
+        # python-can dates the file by the wall clock; the seeds must not change with it
+        data = ASC_SEED_DATE + data[data.index(b"\n"):]
     if len(data) > CAN_LOG_MAX_INPUT and suffix != ".blf":
         data = data[:data.rindex(b"\n", 0, CAN_LOG_MAX_INPUT) + 1]
     return data

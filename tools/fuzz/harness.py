@@ -26,6 +26,8 @@ from pathlib import Path
 
 #: Where the seed corpora live: one folder per harness, one file per seed.
 CORPUS_DIR = Path(__file__).resolve().parent / "corpus"
+#: The names of the seeds a harness generates (other files in its folder are kept by hand).
+GENERATED_PREFIX = "seed-"
 
 
 class InvariantViolation(AssertionError):
@@ -88,12 +90,14 @@ def check(harness: Harness, data: bytes) -> str | None:
 
 
 def write_seeds(harness: Harness) -> int:
-    """Write ``harness.seeds()`` to its corpus folder (replacing it); how many were written."""
+    """Write ``harness.seeds()`` to its corpus folder as ``seed-NNN`` files, replacing the
+    generated seeds there before and keeping every other file (inputs kept by hand, such as a
+    fuzzer's findings); how many were written."""
     folder = harness.corpus_dir
     folder.mkdir(parents=True, exist_ok=True)
-    for old in folder.iterdir():
+    for old in folder.glob(f"{GENERATED_PREFIX}*"):
         old.unlink()
     seeds = list(dict.fromkeys(bytes(s) for s in harness.seeds()))
     for i, seed in enumerate(seeds):
-        (folder / f"seed-{i:03d}").write_bytes(seed)
+        (folder / f"{GENERATED_PREFIX}{i:03d}").write_bytes(seed)
     return len(seeds)
