@@ -3,7 +3,9 @@
 DISARMED → ARMED → FLYING ⇄ HOVER → LANDING → LANDED, TRACK from HOVER, KILL from anywhere.
 ARMED is "arming": the drone has been asked to arm and take-off starts when it reports armed.
 Two modes cover the link: LINK_LOST while no state arrives, FAILSAFE once the drone has (or,
-in ascii, must have) cut its motors; both need T to fly again after a failsafe.
+in ascii, must have) cut its motors; both need T to fly again after a failsafe.  A ground
+station whose first state shows the drone armed and in the air (it was restarted while the
+drone flew) takes the drone over in HOVER where it is, rather than disarming it in mid-air.
 
 Inputs are the pilot's :class:`~groundstation.teleop.keymap.Action` keys and the
 :class:`Event` values the pilot derives from the reported state.  :func:`transition` looks an
@@ -45,6 +47,7 @@ class Event(enum.Enum):
     LINK_BACK = "link_back"                # states again, the drone still flying
     LINK_BACK_FAILSAFE = "link_back_failsafe"  # states again, the drone cut its motors
     FAILSAFE = "failsafe"                  # the drone reports failsafe (or disarmed itself)
+    FOUND_FLYING = "found_flying"          # the first state: armed and in the air
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,8 @@ _FLYING_ALREADY = Refusal("already flying")
 #: mode -> input -> new mode (or RESUME) or a Refusal.  Keys not listed get DEFAULT_REFUSAL.
 TRANSITIONS: Mapping[Mode, Mapping[Action | Event, Mode | Refusal | str]] = MappingProxyType({
     Mode.DISARMED: {
-        Action.TAKEOFF: Mode.ARMED, Action.QUIT: Mode.DISARMED, **_ALWAYS,
+        Action.TAKEOFF: Mode.ARMED, Action.QUIT: Mode.DISARMED,
+        Event.FOUND_FLYING: Mode.HOVER, **_ALWAYS,
     },
     Mode.ARMED: {
         Event.ARM_CONFIRMED: Mode.FLYING, Event.ARM_TIMEOUT: Mode.DISARMED,

@@ -135,6 +135,7 @@ class TeleopPilot:
         self._last_sample_us: int | None = None
         self._observed: StateSample | None = None
         self._taking_off = False
+        self._first_sample = True
 
     # ------------------------------------------------------------------ keys
 
@@ -243,6 +244,9 @@ class TeleopPilot:
 
     def _state_event(self, now_us: int, sample: StateSample) -> Event | None:
         c, mode = self.config, self.mode
+        first, self._first_sample = self._first_sample, False
+        if mode is Mode.DISARMED:
+            return Event.FOUND_FLYING if first and self._found_flying(sample) else None
         if mode is Mode.ARMED:
             waited_s = (now_us - self._mode_since_us) / 1e6
             if sample.armed is None:
@@ -261,6 +265,14 @@ class TeleopPilot:
         if mode is Mode.TRACK and now_us - self._track_t0_us >= self.track.duration_s() * 1e6:
             return Event.TRACK_DONE
         return None
+
+    def _found_flying(self, sample: StateSample) -> bool:
+        """The drone is armed, not in failsafe and at least the lowest hover height up (a
+        format without status bits cannot tell, and a drone armed on the ground is not
+        flying: it is disarmed as before)."""
+        height_m = self.config.ground_z_m - sample.z_m
+        return bool(sample.armed and sample.failsafe is False
+                    and height_m >= self.config.min_alt_m)
 
     def _on_ground(self, now_us: int, sample: StateSample) -> bool:
         # Landed = stopped while the landing reference, which keeps descending to below the
@@ -289,6 +301,8 @@ class TeleopPilot:
         if what is Event.ARM_TIMEOUT:
             self.last_message = (f"the drone did not report armed within "
                                  f"{self.config.arm_timeout_s:g} s")
+        elif what is Event.FOUND_FLYING:
+            self.last_message = "found the drone flying: holding it where it is"
         if entered and self.on_mode is not None:
             self.on_mode(now_us, target, cause, self.last_message)
         return target
@@ -303,7 +317,10 @@ class TeleopPilot:
             self._start_takeoff(now_us)
         elif new is Mode.HOVER and (old is not Mode.HOVER or what is Action.HOVER):
             self._taking_off = False
-            if old is Mode.TRACK:
+            if what is Event.FOUND_FLYING:
+                s = self.last_sample
+                self.shaper.take_over([s.x_m or 0.0, s.y_m or 0.0, s.z_m], s.yaw_rad, now_us)
+            elif old is Mode.TRACK:
                 self.shaper.hold_at(self._track_point(now_us).pos_ned_m)
             else:
                 self.shaper.hold()

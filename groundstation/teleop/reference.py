@@ -98,6 +98,11 @@ class Shaper:
         self._t_us = now_us
         self._point = None
 
+    def take_over(self, pos_ned_m, yaw_rad: float, now_us: int) -> None:
+        """Hold a vehicle found flying where it is, heading as it heads."""
+        self.start(pos_ned_m, yaw_rad, now_us)
+        self.z_target_m = self._clamp_z(self.pos_ned_m[2])
+
     def hold(self) -> None:
         """H: velocities to zero, hold the reference position (and stop a landing)."""
         self.u_m_s = self.v_m_s = 0.0

@@ -1,8 +1,8 @@
 """The ground station restarted mid-flight (its process killed, a new one opening the port),
 with authenticated commands: the new one signs above every counter the old one used (the
-counter file), so the drone takes its commands from the first and is re-armed by T.  A ground
-station that forgot its counter is refused, command after command, and the drone's failsafe
-cuts its motors."""
+counter file), so the drone takes its commands from the first; finding the drone armed and in
+the air, it holds it where it is instead of disarming it.  A ground station that forgot its
+counter is refused, command after command, and the drone's failsafe cuts its motors."""
 
 from groundstation.flight import FlightSpec, build_flight
 from groundstation.links.registry import SimVehicle
@@ -39,19 +39,21 @@ def restart(tmp_path, bench: str, signer):
     return first, second, vehicle, at_kill
 
 
-def test_a_restarted_ground_station_goes_on_above_its_counter_and_re_arms(tmp_path):
+def test_a_restarted_ground_station_goes_on_above_its_counter_and_holds_the_drone(tmp_path):
     first, second, vehicle, at_kill = restart(tmp_path, "restart", pwm_signer)
     drone = vehicle.drone
     old, new = first.opened.link.signer, second.opened.link.signer
     assert at_kill["alt_m"] > 0.8                      # flying when the process died
     record = drone.failsafe.record
-    # the new process signs above the old one, so its very first commands are taken: a
-    # ground station starting up disarms (its pilot starts DISARMED), within two cycles
+    # the new process signs above the old one, so its very first commands are taken, and it
+    # found the drone flying: it holds it there (T is refused: already flying)
     assert new.last_counter > old.last_counter > 300
     assert drone.decoder.rejected["replay"] == 0
-    assert record.disarmed_at_us[0] / 1e6 - KILLED_AT_S < 0.02
-    assert len(record.armed_at_us) == 2                 # and T re-armed the drone
-    assert 0.8 < -vehicle.plant.x[11] < 1.6              # flying again
+    assert record.disarmed_at_us == [] and len(record.armed_at_us) == 1
+    assert record.failsafe_events == 0
+    timeline = second.session.pilot.timeline
+    assert [(mode.value, cause) for _, mode, cause in timeline] == [("HOVER", "found_flying")]
+    assert abs(-vehicle.plant.x[11] - at_kill["alt_m"]) < 0.3   # held near where it was
     assert second.result()["link"]["pwm_auth"] is True
 
 

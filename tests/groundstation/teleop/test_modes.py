@@ -40,6 +40,7 @@ CASES = [(Mode[ABBR[mode]], key, target if target == "-" else ABBR[target])
 
 # Which events each mode acts on (the rest it ignores).
 EVENT_SPEC = {
+    Mode.DISARMED: {Event.FOUND_FLYING: Mode.HOVER},
     Mode.ARMED: {Event.ARM_CONFIRMED: Mode.FLYING, Event.ARM_TIMEOUT: Mode.DISARMED,
                  Event.LINK_LOST: Mode.LINK_LOST},
     Mode.FLYING: {Event.TAKEOFF_DONE: Mode.HOVER, Event.LINK_LOST: Mode.LINK_LOST,

@@ -244,3 +244,45 @@ def test_an_unknown_key_is_reported_not_raised():
 def test_default_track_is_the_kth_ellipse():
     track = TeleopPilot(TeleopConfig()).track
     assert (track.length_m, track.width_m) == (20.0, 10.0)
+
+
+def found(armed=True, failsafe=False, height_m=1.2, fmt="binary"):
+    """A pilot whose first state is of a drone already at ``height_m`` (a restarted ground
+    station's first look at the drone)."""
+    v = FakeVehicle(TeleopPilot(track=ShortTrack()), fmt=fmt)
+    v.pos = np.array([0.5, -0.3, -height_m])
+    v.armed, v.failsafe = armed, failsafe
+    return v
+
+
+def test_a_drone_found_flying_is_held_where_it_is_not_disarmed():
+    v = found()
+    v.run(3.0)
+    p = v.pilot
+    assert modes_of(p) == [Mode.HOVER] and p.timeline[0][2] == "found_flying"
+    assert "disarm" not in {c for _, c in v.commands} and v.armed
+    # held where it was found, from the first cycle on: no climb to the take-off height
+    first = next(sp for _, sp in v.setpoints if sp is not None)
+    assert np.allclose(first.pos_ned_m, [0.5, -0.3, -1.2])
+    assert np.allclose(v.pos, [0.5, -0.3, -1.2], atol=1e-6)
+    assert p.last_message.startswith("found the drone flying")
+    v.press("l")                                   # and it is flown from there as usual
+    v.run_until(Mode.LANDED)
+
+
+@pytest.mark.parametrize("case", [dict(armed=False), dict(failsafe=True),
+                                  dict(height_m=0.1), dict(fmt="ascii")])
+def test_a_drone_not_surely_flying_is_not_taken_over(case):
+    # disarmed, in failsafe, armed on the ground, or a format with no status bits to tell
+    v = found(**case)
+    v.run(1.0)
+    assert v.pilot.mode is Mode.DISARMED and v.pilot.timeline == []
+
+
+def test_only_the_first_state_can_find_the_drone_flying():
+    v = found(armed=False)
+    v.run(0.5)
+    v.armed = True                                 # armed later by someone else: not ours
+    before = len(v.commands)
+    v.run(0.5)
+    assert v.pilot.mode is Mode.DISARMED and v.commands[before][1] == "disarm"
