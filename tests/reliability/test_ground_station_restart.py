@@ -53,7 +53,11 @@ def test_a_restarted_ground_station_goes_on_above_its_counter_and_holds_the_dron
     assert record.failsafe_events == 0
     timeline = second.session.pilot.timeline
     assert [(mode.value, cause) for _, mode, cause in timeline] == [("HOVER", "found_flying")]
-    assert abs(-vehicle.plant.x[11] - at_kill["alt_m"]) < 0.3   # held near where it was
+    alt_end_m = -float(vehicle.plant.x[11])
+    assert abs(alt_end_m - at_kill["alt_m"]) < 0.3          # held near where it was
+    print(f"\nground station restarted at {KILLED_AT_S:g} s ({at_kill['alt_m']:.2f} m up): "
+          f"taken over in HOVER, counter {old.last_counter} -> {new.last_counter}, no command "
+          f"refused, never disarmed; {alt_end_m:.2f} m up at {END_S:g} s")
     assert second.result()["link"]["pwm_auth"] is True
 
 
