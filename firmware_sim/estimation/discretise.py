@@ -6,12 +6,27 @@ Two methods, kept side by side on purpose:
   double integrator it puts ``T^2`` (not ``T^2 / 2``) on the acceleration's effect on position.
 - :func:`zoh`: the exact zero-order-hold solution, ``expm`` of the block matrix, with the process
   noise integrated exactly by Van Loan's method (:func:`van_loan_q`).
+
+Both exponentials come from the design cache (:mod:`protocol.design_cache`) when the same block
+was exponentiated before, so a warm start of the drone imports no scipy.linalg.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+
+from protocol.design_cache import cached_arrays
+
+
+def _expm(block: np.ndarray) -> np.ndarray:
+    """``expm(block)``, scipy's bits, from the cache when it has them."""
+    def compute():
+        from scipy.linalg import expm
+
+        return [expm(block)]
+
+    (exponential,) = cached_arrays("expm", [block], compute)
+    return exponential
 
 
 def backward_euler(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -27,7 +42,7 @@ def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarr
     block = np.zeros((n + m, n + m))
     block[:n, :n] = a
     block[:n, n:] = b
-    e = expm(block * dt_s)
+    e = _expm(block * dt_s)
     return e[:n, :n], e[:n, n:]
 
 
@@ -42,7 +57,7 @@ def van_loan_q(a: np.ndarray, g: np.ndarray, qc: np.ndarray, dt_s: float) -> np.
     block[:n, :n] = -a
     block[:n, n:] = g @ qc @ g.T
     block[n:, n:] = a.T
-    e = expm(block * dt_s)
+    e = _expm(block * dt_s)
     f = e[n:, n:].T
     q = f @ e[:n, n:]
     return 0.5 * (q + q.T)

@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from protocol.design_cache import cached_arrays
+
 
 class RateFilter:
     """Three identical biquads, one per body axis.
@@ -33,12 +35,9 @@ class RateFilter:
             raise ValueError("cutoff must lie between 0 and the Nyquist frequency")
         self.cutoff_hz = float(cutoff_hz)
         self.fs_hz = float(fs_hz)
-        from scipy import signal  # a design-time import: a flight without the filter skips it
-
-        self.b, self.a = signal.butter(2, cutoff_hz, fs=fs_hz)
+        self.b, self.a, self._zi = _design(self.cutoff_hz, self.fs_hz)
         self._b0, self._b1, self._b2 = (float(c) for c in self.b)
         self._a1, self._a2 = float(self.a[1]), float(self.a[2])
-        self._zi = signal.lfilter_zi(self.b, self.a)
         self._s1 = [0.0, 0.0, 0.0]
         self._s2 = [0.0, 0.0, 0.0]
 
@@ -86,3 +85,16 @@ class RateFilter:
     def delay_s(self, f_hz: float) -> float:
         """The phase lag at ``f_hz`` as a time delay, s (what a loop-shaping check uses)."""
         return self.phase_lag_deg(f_hz) / (360.0 * f_hz)
+
+
+def _design(cutoff_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``butter(2, cutoff_hz, fs=fs_hz)`` and its ``lfilter_zi``: scipy's bits, from the design
+    cache when this filter was designed before (scipy.signal costs a start about a second)."""
+    def compute():
+        from scipy import signal
+
+        b, a = signal.butter(2, cutoff_hz, fs=fs_hz)
+        return [b, a, signal.lfilter_zi(b, a)]
+
+    b, a, zi = cached_arrays("butter2", [np.float64(cutoff_hz), np.float64(fs_hz)], compute)
+    return b, a, zi

@@ -8,14 +8,14 @@ keep the two sides apart.)
 The arithmetic is ``scipy.signal.cont2discrete``'s for ``method="zoh"`` (the same block matrix
 and ``expm``, so the same bits), on scipy.linalg alone: scipy.signal costs a second to import.
 The exponential comes from the design cache when these inputs were discretised before
-(:mod:`.design_cache`), so a warm start does not import scipy.linalg either.
+(:mod:`protocol.design_cache`), so a warm start does not import scipy.linalg either.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .design_cache import cached_arrays
+from protocol.design_cache import cached_arrays
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from protocol.design_cache import cached_arrays
 from protocol.errors import ConfigError
 from protocol.preset import VehicleParams
 from protocol.state_vector import N_STATES, X, Y, Z
 
-from .design_cache import cached_arrays
 from .discretise import zoh
 from .linearise import LinearModel, actuated_model, controllability_rank, hover_model, output_matrix
 
@@ -144,7 +144,7 @@ def dlqr(a, b, q, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``solve_discrete_are`` with a zero cross-weight ``s``, the gain solved from
     ``(B' S B + R) K = B' S A + s'`` and the eigenvalues of ``A - B K``, in the same order of
     operations.  The three come from the design cache when these arguments were solved before
-    (:mod:`.design_cache`).
+    (:mod:`protocol.design_cache`).
     """
     a = np.array(a, ndmin=2, dtype=float)
     b = np.array(b, ndmin=2, dtype=float)

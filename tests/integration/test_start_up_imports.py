@@ -58,7 +58,8 @@ def test_a_short_quadgs_sim_loads_nothing_heavy_and_one_blas_thread(argv):
 
 
 def test_a_lockstep_quadsim_loads_nothing_heavy_and_one_blas_thread():
-    # (the vehicle's own filters are designed with scipy.signal: only the rest is checked)
+    # (on a cold design cache the vehicle's filters are designed with scipy: only the rest is
+    # checked here; the warm start is the next test's)
     got = _probe("firmware_sim.cli", ["--vehicle", "arduino", "--lockstep", "--duration", "0.1"],
                  heavy=tuple(h for h in HEAVY if not h.startswith("scipy.")))
     assert got["rc"] == 0
@@ -66,13 +67,16 @@ def test_a_lockstep_quadsim_loads_nothing_heavy_and_one_blas_thread():
     assert got["blas"] and set(got["blas"]) == {1}
 
 
-def test_a_second_quadgs_sim_designs_from_the_cache_without_scipy(tmp_path):
-    # a cache of its own, holding only the plant's prebuilt kernels: the designs start cold
+@pytest.mark.parametrize("flight", [[], ["--link", "nrf24", "--estimator", "kf"]],
+                         ids=["ideal", "real-stack"])
+def test_a_second_quadgs_sim_designs_from_the_cache_without_scipy(tmp_path, flight):
+    # a cache of its own, holding only the plant's prebuilt kernels: the designs start cold;
+    # the real stack adds the drone's Kalman filter (two exponentials) and rate filter
     kernels.aot_kernels()
     extension = kernels.extension_name() + importlib.machinery.EXTENSION_SUFFIXES[0]
     shutil.copy2(kernels.cache_dir() / extension, tmp_path / extension)
     env = {"NUMBA_CACHE_DIR": str(tmp_path)}
-    argv = ["sim", "hover", "--duration", "0.1"]
+    argv = ["sim", "hover", "--duration", "0.1", *flight]
     first = _probe("groundstation.cli.main", argv, heavy=("scipy",), env_extra=env)
     assert first["rc"] == 0
     assert first["heavy"] == ["scipy"]           # a miss designs with scipy, and stores

@@ -61,3 +61,22 @@ def test_reset_starts_in_steady_state():
 def test_bad_cutoff_is_refused():
     with pytest.raises(ValueError):
         RateFilter(cutoff_hz=60.0, fs_hz=100.0)
+
+
+def test_a_warm_design_from_the_cache_is_scipys_bit_for_bit(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    b, a = signal.butter(2, 30.0, fs=100.0)
+    zi = signal.lfilter_zi(b, a)
+    cold = RateFilter(30.0, 100.0)
+    assert len(list(tmp_path.glob("design_butter2_*.npz"))) == 1
+
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("scipy.signal was called on a warm cache")
+
+    monkeypatch.setattr(signal, "butter", refuse)
+    warm = RateFilter(30.0, 100.0)
+    for got in (cold, warm):
+        assert got.b.tobytes() == b.tobytes() and got.a.tobytes() == a.tobytes()
+        assert got._zi.tobytes() == zi.tobytes()
+    with pytest.raises(AssertionError, match="warm cache"):
+        RateFilter(20.0, 100.0)                  # another cut-off is a miss: designed afresh

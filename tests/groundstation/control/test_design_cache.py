@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from groundstation.control import design_cache, discretise, lqr
+from groundstation.control import discretise, lqr
 from groundstation.control.lqr import design_lqr
+from protocol import design_cache
 from protocol.preset import load_preset
 
 

@@ -1,16 +1,20 @@
 """Scipy's design results kept on disk, so a warm start of a flight imports no scipy.
 
-The ZOH exponential and the discrete Riccati solution every flight designs from cost a start-up
-about 0.17 s of importing ``scipy.linalg`` for a few milliseconds of arithmetic on the same
-inputs each time.  :func:`cached_arrays` files each result under a digest of what it was
-computed from (the kind of result, every input array's dtype, shape and bytes, and the numpy
-and scipy versions), so a changed weight, preset or rate, or an upgrade, computes afresh.
+The ZOH exponentials and the discrete Riccati solution every flight designs from (the ground
+station's LQR and the drone's Kalman filter), and the drone's Butterworth rate filter, cost a
+start-up about 0.2 s of importing ``scipy.linalg`` (``scipy.signal``: more) for a few
+milliseconds of arithmetic on the same inputs each time. :func:`cached_arrays` files each result
+under a digest of what it was computed from (the kind of result, every input array's dtype,
+shape and bytes, and the numpy and scipy versions), so a changed weight, preset or rate, or an
+upgrade, computes afresh.
 
 An entry is scipy's own output arrays saved with ``np.save`` (float64 and complex128 round-trip
 bit for bit, with their memory order), so what is derived from a warm entry is what a cold
 design derives.  An entry that cannot be read or does not hold what was saved is a miss and is
 written again; one that cannot be written (a read-only cache) only costs the next start its
 scipy.  The directory is :func:`protocol.cache_dir.cache_dir`'s, shared with the plant's kernels.
+Both sides of the link use it (it is here, in the shared layer, for that): an entry is named by
+its inputs alone, so the two never disagree on one.
 """
 
 from __future__ import annotations
