@@ -125,6 +125,15 @@ def clamp(value: float, lo: float, hi: float) -> float:
     return hi if hi < value else value
 
 
+def clip_like_array_bounds(value: float, lo: float, hi: float) -> float:
+    """``np.clip(value, lo_array, hi_array)`` for one element, signed zeros included: with
+    array bounds numpy's clip takes the bound when the value equals it (-0.0 clipped to
+    [0.0, hi] is 0.0), unlike :func:`clamp` (and numpy's clip with scalar bounds), which keep
+    the value; a NaN stays NaN.  ``lo < hi``."""
+    value = lo if lo >= value else value
+    return hi if hi <= value else value
+
+
 def _largest_fraction(base: np.ndarray, delta: np.ndarray, lo: float, hi: float) -> float:
     """Largest k in [0, 1] with lo <= base + k * delta <= hi (base already inside)."""
     k = 1.0
@@ -265,11 +274,29 @@ class WrenchActuation(Actuation):
         super().__init__(params, 1000, 2000)
         lim = params.wrench
         self._wrench_max = np.array([lim.fz_max_n] + [lim.tau_max_nm] * 3)
+        self._lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
+        self._lo_list, self._hi_list = self._lo.tolist(), self._wrench_max.tolist()
 
     def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
+        # scalar code: the control loop calls this every cycle (the array form below is the
+        # reference it keeps bit for bit, and what a NaN, which round() refuses, goes through)
+        values = wrench.tolist() if type(wrench) is np.ndarray else [float(v) for v in wrench]
+        clipped = [clip_like_array_bounds(v, lo, hi)
+                   for v, lo, hi in zip(values, self._lo_list, self._hi_list, strict=True)]
+        c0, c1, c2, c3 = clipped
+        if c0 != c0 or c1 != c1 or c2 != c2 or c3 != c3:
+            return self.realise_array(wrench)
+        w0, w1, w2, w3 = self._hi_list
+        lo_us, span = self.pwm_min_us, self._span_us
+        pwm = (round(lo_us + c0 / w0 * span), round(lo_us + (0.5 + 0.5 * c1 / w1) * span),
+               round(lo_us + (0.5 + 0.5 * c2 / w2) * span),
+               round(lo_us + (0.5 + 0.5 * c3 / w3) * span))
+        return pwm, np.array(clipped), clipped != values
+
+    def realise_array(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
+        """:meth:`realise` in numpy (what the scalar code must equal)."""
         w = np.asarray(wrench, dtype=float)
-        lo = np.array([0.0, -1.0, -1.0, -1.0]) * self._wrench_max
-        clipped = np.clip(w, lo, self._wrench_max)
+        clipped = np.clip(w, self._lo, self._wrench_max)
         frac = np.empty(4)
         frac[0] = clipped[0] / self._wrench_max[0]
         frac[1:] = 0.5 + 0.5 * clipped[1:] / self._wrench_max[1:]

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from protocol.frames import wrap_pi
-from protocol.mixer import actuation_for
+from protocol.mixer import actuation_for, clamp
 from protocol.preset import VehicleParams
 from protocol.state_vector import YAW, X, Y, Z
 
@@ -48,7 +48,8 @@ class LqrController:
                                                                          design.K_act])
         self._has_act = design.K_act is not None
         self._k_int = design.K_int
-        self._int = np.zeros(3)
+        # the integrated world-frame position error, m*s, as 3 floats
+        self._int = [0.0, 0.0, 0.0]
         self._limit = integrator_limit_m_s
         self._pos_limit = position_error_limit_m
         self.saturated = False
@@ -60,7 +61,7 @@ class LqrController:
         self._ref_u: list[float] = []
 
     def reset(self) -> None:
-        self._int[:] = 0.0
+        self._int = [0.0, 0.0, 0.0]
         self.saturated = False
 
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
@@ -102,7 +103,8 @@ class LqrController:
         design without actuator states ignores it.
         """
         ref_x, ref_u = self._reference_lists(ref)
-        e = self._errors(as_floats(x), ref_x)
+        x = as_floats(x)
+        e = self._errors(x, ref_x)
         if self._has_act:
             if w_applied is None:
                 e.extend((0.0, 0.0, 0.0, 0.0))
@@ -113,15 +115,25 @@ class LqrController:
         # ndarray.dot: the very BLAS product of ``@`` at half its call overhead
         u = ref.u - self._k.dot(err)
         if self._k_int is not None:
-            world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
-            # integrate only near the reference: far away the proportional path does the work,
-            # and integrating there only winds up an overshoot
-            if integrate and not self.saturated and np.abs(world_err).max() < self._pos_limit:
-                self._int = np.clip(self._int + dt_s * world_err, -self._limit, self._limit)
-            c, s = math.cos(x[YAW]), math.sin(x[YAW])
-            ix, iy, iz = self._int
-            u = u - self._k_int @ np.array([c * ix + s * iy, -s * ix + c * iy, iz])
+            u = u - self._k_int.dot(self._integral_in_heading_frame(x, ref_x, dt_s, integrate))
         return u
+
+    def _integral_in_heading_frame(self, x: list[float], ref_x: list[float], dt_s: float,
+                                   integrate: bool) -> np.ndarray:
+        """Accumulate the world-frame position error (when allowed) and return the integral
+        rotated into the heading frame, the gain's operand."""
+        ex, ey, ez = x[X] - ref_x[X], x[Y] - ref_x[Y], x[Z] - ref_x[Z]
+        lim = self._pos_limit
+        # integrate only near the reference: far away the proportional path does the work,
+        # and integrating there only winds up an overshoot (a NaN error never integrates)
+        if (integrate and not self.saturated and abs(ex) < lim and abs(ey) < lim
+                and abs(ez) < lim):
+            hi = self._limit
+            self._int = [clamp(v + dt_s * e, -hi, hi)
+                         for v, e in zip(self._int, (ex, ey, ez), strict=True)]
+        c, s = math.cos(x[YAW]), math.sin(x[YAW])
+        ix, iy, iz = self._int
+        return np.array([c * ix + s * iy, -s * ix + c * iy, iz])
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
             integrate: bool = True, w_applied=None) -> tuple[int, ...]:

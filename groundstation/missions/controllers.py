@@ -151,10 +151,11 @@ class MarkerModel:
         cr, sr = math.cos(roll), math.sin(roll)
         cp, sp = math.cos(pitch), math.sin(pitch)
         cy, sy = math.cos(yaw), math.sin(yaw)
-        rot_t = np.array([[cp * cy, cp * sy, -sp],
-                          [sr * sp * cy - cr * sy, sr * sp * sy + cr * cy, sr * cp],
-                          [cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp]])
-        return (x[POS_NED] + self.markers_frd_m @ rot_t).ravel()
+        rot_t = np.array([cp * cy, cp * sy, -sp,
+                          sr * sp * cy - cr * sy, sr * sp * sy + cr * cy, sr * cp,
+                          cr * sp * cy + sr * sy, cr * sp * sy - sr * cy, cr * cp]).reshape(3, 3)
+        # ndarray.dot: the very BLAS product of ``@`` at a fraction of its call overhead
+        return (x[POS_NED] + self.markers_frd_m.dot(rot_t)).ravel()
 
 
 class HoverObserver:
@@ -228,7 +229,7 @@ class ObserverAutopilot(Autopilot):
     def answer(self, sample: StateSample, now_us: int):
         self.last_sample = sample
         inbox = self.inbox
-        applied = self.loop.actuators.applied
+        applied = self.loop.actuators.applied_list
         while inbox:
             m = inbox.popleft()
             self.observer.update(m.vector(), applied, m.t_us)

@@ -24,7 +24,6 @@ from functools import lru_cache
 import numpy as np
 
 from protocol.preset import VehicleParams
-from protocol.state_vector import PITCH, ROLL, YAW, P, Q, R, U, W, X, Z
 
 from ..control.loop import ControlLoop
 from ..control.lqr import design_lqr
@@ -35,33 +34,29 @@ from .planner import FlatSnapPoint
 DIFF_STEP_S = 1e-3
 
 
-def _attitude(f: list[float], yaw: float) -> tuple[float, float]:
-    """Roll and pitch whose thrust axis points along ``-f`` at heading ``yaw`` (as
-    :func:`flat_reference`)."""
-    norm = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-    zx, zy, zz = -f[0] / norm, -f[1] / norm, -f[2] / norm
-    cy, sy = math.cos(yaw), math.sin(yaw)
+def _attitude_and_rates(f: list[float], fdot: list[float], cy: float, sy: float
+                        ) -> tuple[float, float, float, float, float, tuple]:
+    """Roll and pitch whose thrust axis points along ``-f`` at the heading whose cosine and
+    sine are ``cy``, ``sy`` (as :func:`flat_reference`), the body rates p, q that turn the
+    thrust axis as ``fdot`` asks, the r that holds the heading (see the module docstring), and
+    ``(cos roll, sin roll, cos pitch, sin pitch)``."""
+    f0, f1, f2 = f
+    norm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    zx, zy, zz = -f0 / norm, -f1 / norm, -f2 / norm
     hx, hy = cy * zx + sy * zy, -sy * zx + cy * zy
-    return math.atan2(-hy, math.sqrt(hx * hx + zz * zz)), math.atan2(hx, zz)
-
-
-def _rates(f: list[float], fdot: list[float], roll: float, pitch: float, yaw: float
-           ) -> tuple[float, float, float]:
-    """Body rates p, q that turn the thrust axis as ``fdot`` asks, and the r that holds the
-    heading (see the module docstring)."""
-    norm = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-    fh = [v / norm for v in f]
-    along = fh[0] * fdot[0] + fh[1] * fdot[1] + fh[2] * fdot[2]
-    zd = [-(fdot[i] - fh[i] * along) / norm for i in range(3)]
+    roll = math.atan2(-hy, math.sqrt(hx * hx + zz * zz))
+    pitch = math.atan2(hx, zz)
+    fh0, fh1, fh2 = f0 / norm, f1 / norm, f2 / norm
+    d0, d1, d2 = fdot
+    along = fh0 * d0 + fh1 * d1 + fh2 * d2
+    z0, z1, z2 = (-(d0 - fh0 * along) / norm, -(d1 - fh1 * along) / norm,
+                  -(d2 - fh2 * along) / norm)
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    # first two body components of R^T zd, R = Rz(yaw) Ry(pitch) Rx(roll)
-    bx = cp * cy * zd[0] + cp * sy * zd[1] - sp * zd[2]
-    by = ((sr * sp * cy - cr * sy) * zd[0] + (sr * sp * sy + cr * cy) * zd[1]
-          + sr * cp * zd[2])
-    q = bx
-    return -by, q, -q * math.tan(roll)
+    # first two body components of R^T dz_b/dt, R = Rz(yaw) Ry(pitch) Rx(roll)
+    q = cp * cy * z0 + cp * sy * z1 - sp * z2
+    by = (sr * sp * cy - cr * sy) * z0 + (sr * sp * sy + cr * cy) * z1 + sr * cp * z2
+    return roll, pitch, -by, q, -q * math.tan(roll), (cr, sr, cp, sp)
 
 
 def snap_reference(params: VehicleParams, point: FlatSnapPoint) -> Reference:
@@ -84,20 +79,17 @@ def snap_reference(params: VehicleParams, point: FlatSnapPoint) -> Reference:
     f0 = [acc[i] + (kd[i] + kq * speed) * vel[i] / m for i in range(3)]
     f0[2] -= g
     fd0 = [jerk[i] + kd[i] * acc[i] / m for i in range(3)]
-    roll0, pitch0 = _attitude(f0, yaw)
-    p0, q0, r0 = _rates(f0, fd0, roll0, pitch0, yaw)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    roll0, pitch0, p0, q0, r0, trig0 = _attitude_and_rates(f0, fd0, cy, sy)
     h = DIFF_STEP_S
     f1 = [f0[i] + h * fd0[i] for i in range(3)]
     fd1 = [fd0[i] + h * (snap[i] + kd[i] * jerk[i] / m) for i in range(3)]
-    roll1, pitch1 = _attitude(f1, yaw)
-    p1, q1, r1 = _rates(f1, fd1, roll1, pitch1, yaw)
+    _, _, p1, q1, r1, _ = _attitude_and_rates(f1, fd1, cy, sy)
     ixx, iyy, izz = params.inertia_kg_m2
-    x = np.zeros(12)
-    x[ROLL], x[PITCH], x[YAW] = roll0, pitch0, yaw
-    x[P], x[Q], x[R] = p0, q0, r0
-    x[U:W + 1] = _to_body(roll0, pitch0, yaw, vel)
-    x[X:Z + 1] = point.pos_ned_m
     thrust = m * math.sqrt(f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2])
+    # one array from one list each (this runs every cycle)
+    x = np.array([roll0, pitch0, yaw, p0, q0, r0, *_to_body(trig0, cy, sy, vel),
+                  *point.pos_ned_m.tolist()])
     u = np.array([thrust,
                   ixx * (p1 - p0) / h + (izz - iyy) * q0 * r0,
                   iyy * (q1 - q0) / h + (ixx - izz) * p0 * r0,
@@ -105,10 +97,10 @@ def snap_reference(params: VehicleParams, point: FlatSnapPoint) -> Reference:
     return Reference(x=x, u=u)
 
 
-def _to_body(roll: float, pitch: float, yaw: float, v: list[float]) -> list[float]:
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
+def _to_body(trig: tuple, cy: float, sy: float, v: list[float]) -> list[float]:
+    """``R^T v`` for the attitude whose ``(cos roll, sin roll, cos pitch, sin pitch)`` is
+    ``trig`` at the heading of ``cy``, ``sy``."""
+    cr, sr, cp, sp = trig
     return [cp * cy * v[0] + cp * sy * v[1] - sp * v[2],
             (sr * sp * cy - cr * sy) * v[0] + (sr * sp * sy + cr * cy) * v[1] + sr * cp * v[2],
             (cr * sp * cy + sr * sy) * v[0] + (cr * sp * sy - sr * cy) * v[1] + cr * cp * v[2]]

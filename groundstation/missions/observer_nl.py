@@ -24,6 +24,8 @@ from protocol.frames import rot_body_to_ned, wrap_pi
 from protocol.preset import VehicleParams
 from protocol.state_vector import ATTITUDE, VEL_BODY
 
+from ..control.floats import as_floats
+
 
 class NonlinearPredictionObserver:
     """Predict with the rigid body, correct with a fixed gain (see the module docstring).
@@ -66,7 +68,7 @@ class NonlinearPredictionObserver:
     def state12(self) -> np.ndarray:
         """The estimate as the controller's state (body FRD velocities)."""
         x = self._x.copy()
-        x[VEL_BODY] = rot_body_to_ned(*x[ATTITUDE].tolist()).T @ x[VEL_BODY]
+        x[VEL_BODY] = rot_body_to_ned(*x[ATTITUDE].tolist()).T.dot(x[VEL_BODY])
         return x
 
     def velocity_ned(self) -> np.ndarray:
@@ -78,20 +80,22 @@ class NonlinearPredictionObserver:
         if self._last_us is not None:
             steps = max(1, round((now_us - self._last_us) / self._period_us))
             self.steps_missed += steps - 1
-            u = [float(v) for v in u_applied]
+            u = as_floats(u_applied)
             x = self._x.tolist()
             dt = self.design.dt_s
+            half_dt = 0.5 * dt
+            derivative = self._derivative
             for _ in range(steps):
-                mid = self._derivative(x, u)
-                half = [x[i] + 0.5 * dt * mid[i] for i in range(12)]
-                d = self._derivative(half, u)
-                x = [x[i] + dt * d[i] for i in range(12)]
+                mid = derivative(x, u)
+                d = derivative([a + half_dt * b for a, b in zip(x, mid, strict=True)], u)
+                x = [a + dt * b for a, b in zip(x, d, strict=True)]
             self._x = np.array(x)
         self._last_us = int(now_us)
         innov = np.asarray(measurement, dtype=float) - self._measure(self._x)
         for row in self._angle_rows:
             innov[row] = wrap_pi(float(innov[row]))
-        self._x = self._x + self._gain @ innov
+        # ndarray.dot: the very BLAS product of ``@`` at a fraction of its call overhead
+        self._x = self._x + self._gain.dot(innov)
         return self.x_hat
 
     def _derivative(self, x: list[float], u: list[float]) -> list[float]:

@@ -26,6 +26,8 @@ from ..control.reference import FlatPoint
 
 ORDER = 8            # coefficients per segment (degree 7)
 N_FIXED = 4          # position, velocity, acceleration, jerk at each waypoint
+#: The exponents of one segment's powers of tau (built once: sampled every cycle).
+_POWERS = np.arange(ORDER)
 
 
 @dataclass(frozen=True)
@@ -117,7 +119,7 @@ class PiecewisePolynomial:
         """(5, 3): position, velocity, acceleration, jerk and snap (NED) at ``t_s``; before
         the start and after the end the trajectory holds its end points at rest."""
         i, tau = self.segment_at(t_s)
-        out = self._stacked[i] @ (tau ** np.arange(ORDER))
+        out = self._stacked[i] @ (tau ** _POWERS)
         if t_s >= self._starts[-1] or t_s < 0.0:
             out[1:] = 0.0
         return out
