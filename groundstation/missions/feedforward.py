@@ -76,14 +76,20 @@ def snap_reference(params: VehicleParams, point: FlatSnapPoint) -> Reference:
     snap = point.snap_ned_m_s4.tolist()
     speed = math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
     # the specific force needed (flat_reference's: drag along world axes) and its rate
-    f0 = [acc[i] + (kd[i] + kq * speed) * vel[i] / m for i in range(3)]
-    f0[2] -= g
-    fd0 = [jerk[i] + kd[i] * acc[i] / m for i in range(3)]
+    kdx, kdy, kdz = kd
+    an, ae, ad = acc
+    vn, ve, vd = vel
+    jn, je, jd = jerk
+    drag = kq * speed
+    f0 = [an + (kdx + drag) * vn / m, ae + (kdy + drag) * ve / m,
+          ad + (kdz + drag) * vd / m - g]
+    fd0 = [jn + kdx * an / m, je + kdy * ae / m, jd + kdz * ad / m]
     cy, sy = math.cos(yaw), math.sin(yaw)
     roll0, pitch0, p0, q0, r0, trig0 = _attitude_and_rates(f0, fd0, cy, sy)
     h = DIFF_STEP_S
-    f1 = [f0[i] + h * fd0[i] for i in range(3)]
-    fd1 = [fd0[i] + h * (snap[i] + kd[i] * jerk[i] / m) for i in range(3)]
+    f1 = [f0[0] + h * fd0[0], f0[1] + h * fd0[1], f0[2] + h * fd0[2]]
+    fd1 = [fd0[0] + h * (snap[0] + kdx * jn / m), fd0[1] + h * (snap[1] + kdy * je / m),
+           fd0[2] + h * (snap[2] + kdz * jd / m)]
     _, _, p1, q1, r1, _ = _attitude_and_rates(f1, fd1, cy, sy)
     ixx, iyy, izz = params.inertia_kg_m2
     thrust = m * math.sqrt(f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2])

@@ -43,6 +43,10 @@ class PoseNow:
     euler_rad: np.ndarray
 
 
+#: The rotation of markers that do not turn with the body, row by row.
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
 class MarkerSensor:
     """The preset's motion-capture markers (:class:`firmware_sim.sensors.mocap.Mocap`);
     ``rotate_markers=False`` is the course simulator's quirk (markers that do not turn with
@@ -61,6 +65,8 @@ class MarkerSensor:
                                   rotate_markers=rotate_markers)
         self._rng = rng
         self._markers = [tuple(float(c) for c in m) for m in params.mocap.markers_frd_m]
+        self._sigma_m = self.config.sigma_m
+        self._noise_shape = (len(self._markers), 3)
 
     def sample(self, t_us: int, x: np.ndarray) -> MarkerMeasurement:
         roll, pitch, yaw, _, _, _, _, _, _, pn, pe, pd = x[:12].tolist()
@@ -68,18 +74,17 @@ class MarkerSensor:
             cr, sr = math.cos(roll), math.sin(roll)
             cp, sp = math.cos(pitch), math.sin(pitch)
             cy, sy = math.cos(yaw), math.sin(yaw)
-            rot = ((cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy),
-                   (cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy),
-                   (-sp, sr * cp, cr * cp))
+            r00, r01, r02 = cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy
+            r10, r11, r12 = cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy
+            r20, r21, r22 = -sp, sr * cp, cr * cp
         else:
-            rot = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-        noise = self._rng.normal(0.0, self.config.sigma_m, (len(self._markers), 3)).tolist()
-        out = []
-        for (mx, my, mz), (nx, ny, nz) in zip(self._markers, noise, strict=True):
-            out.append((pn + rot[0][0] * mx + rot[0][1] * my + rot[0][2] * mz + nx,
-                        pe + rot[1][0] * mx + rot[1][1] * my + rot[1][2] * mz + ny,
-                        pd + rot[2][0] * mx + rot[2][1] * my + rot[2][2] * mz + nz))
-        return MarkerMeasurement(t_us, tuple(out))
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = _IDENTITY
+        noise = self._rng.normal(0.0, self._sigma_m, self._noise_shape).tolist()
+        return MarkerMeasurement(t_us, tuple([
+            (pn + r00 * mx + r01 * my + r02 * mz + nx,
+             pe + r10 * mx + r11 * my + r12 * mz + ny,
+             pd + r20 * mx + r21 * my + r22 * mz + nz)
+            for (mx, my, mz), (nx, ny, nz) in zip(self._markers, noise, strict=True)]))
 
 
 class OutputSensor:
