@@ -38,7 +38,7 @@ class Room:
 
     def contains(self, pos_ned_m, margin_m: float = 0.0) -> bool:
         lo, hi = self.lo_ned_m, self.hi_ned_m
-        x, y, z = (float(v) for v in pos_ned_m)
+        x, y, z = pos_ned_m
         return (lo[0] - margin_m <= x <= hi[0] + margin_m
                 and lo[1] - margin_m <= y <= hi[1] + margin_m
                 and lo[2] - margin_m <= z <= hi[2] + margin_m)

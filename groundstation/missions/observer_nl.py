@@ -58,6 +58,8 @@ class NonlinearPredictionObserver:
         self._m = params.mass_kg
         self._g = params.gravity_m_s2
         self._inertia = tuple(params.inertia_kg_m2)
+        ixx, iyy, izz = self._inertia
+        self._inertia_differences = (iyy - izz, izz - ixx, ixx - iyy)
         self._kd = tuple(params.drag_linear_n_s_m)
 
     @property
@@ -99,24 +101,26 @@ class NonlinearPredictionObserver:
         return self.x_hat
 
     def _derivative(self, x: list[float], u: list[float]) -> list[float]:
-        roll, pitch, yaw, p, q, r, vn, ve, vd = x[:9]
+        roll, pitch, yaw, p, q, r, vn, ve, vd, _, _, _ = x
         fz, tx, ty, tz = u
         ixx, iyy, izz = self._inertia
+        d_yz, d_zx, d_xy = self._inertia_differences
         cr, sr = math.cos(roll), math.sin(roll)
         cp, sp = math.cos(pitch), math.sin(pitch)
         cy, sy = math.cos(yaw), math.sin(yaw)
         tp = sp / cp
+        yaw_part = q * sr + r * cr
         # thrust acts along body -z: R e3 = (cr sp cy + sr sy, cr sp sy - sr cy, cr cp)
-        a = fz / self._m
         m = self._m
+        a = fz / m
         kdx, kdy, kdz = self._kd
         return [
-            p + (q * sr + r * cr) * tp,
+            p + yaw_part * tp,
             q * cr - r * sr,
-            (q * sr + r * cr) / cp,
-            (tx + (iyy - izz) * q * r) / ixx,
-            (ty + (izz - ixx) * p * r) / iyy,
-            (tz + (ixx - iyy) * p * q) / izz,
+            yaw_part / cp,
+            (tx + d_yz * q * r) / ixx,
+            (ty + d_zx * p * r) / iyy,
+            (tz + d_xy * p * q) / izz,
             -a * (cr * sp * cy + sr * sy) - kdx * vn / m,
             -a * (cr * sp * sy - sr * cy) - kdy * ve / m,
             self._g - a * cr * cp - kdz * vd / m,

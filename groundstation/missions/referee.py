@@ -147,8 +147,13 @@ class CrashWatch:
         if not math.isfinite(sum(values)):
             return self._crash("diverged")
         cos_tilt = math.cos(roll) * math.cos(pitch)
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
-        self.max_tilt_deg = max(self.max_tilt_deg, tilt)
+        # max(-1.0, min(1.0, cos_tilt)) and max(self.max_tilt_deg, tilt) by the builtins'
+        # very comparisons, without their calls (every cycle)
+        bounded = cos_tilt if cos_tilt < 1.0 else 1.0
+        bounded = bounded if bounded > -1.0 else -1.0
+        tilt = math.degrees(math.acos(bounded))
+        if tilt > self.max_tilt_deg:
+            self.max_tilt_deg = tilt
         if cos_tilt < self._cos_limit:
             return self._crash("tilt")
         alt = -values[11]

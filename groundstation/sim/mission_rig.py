@@ -104,7 +104,8 @@ class MissionRig:
         if pwm is None:
             return 0.0
         act = self.plant.actuation
-        return max((p - act.pwm_min_us) / (act.pwm_max_us - act.pwm_min_us) for p in pwm)
+        lo, span = act.pwm_min_us, act.pwm_max_us - act.pwm_min_us
+        return max([(p - lo) / span for p in pwm])
 
     # -- what happens to the vehicle --------------------------------------------------------
     def add_payload(self, mass_kg: float, at_s: float) -> None:
