@@ -120,9 +120,33 @@ class FeedforwardLoop(ControlLoop):
         if not isinstance(setpoint, FlatSnapPoint):
             return super().reference_for(setpoint)
         if setpoint is not self._last_setpoint or self.last_reference is None:
-            self.last_reference = snap_reference(self.params, setpoint)
+            self.last_reference = shared_snap_reference(self.params, setpoint)
             self._last_setpoint = setpoint
         return self.last_reference
+
+
+#: id(point) -> (params, point, reference) of the points seen lately, the point kept so that
+#: its id is not reused while it is a key.
+_SHARED: dict[int, tuple[VehicleParams, FlatSnapPoint, Reference]] = {}
+#: How many points :data:`_SHARED` keeps (a race's plan has ~1000 per trial).
+MAX_SHARED_REFERENCES = 8192
+
+
+def shared_snap_reference(params: VehicleParams, point: FlatSnapPoint) -> Reference:
+    """:func:`snap_reference`, computed once per process for one point object and preset:
+    every trial of a batch flies the same plan, whose samples are shared
+    (:meth:`~.planner.PiecewisePolynomial.sample`), so the references can be too (read-only,
+    like the points)."""
+    entry = _SHARED.get(id(point))
+    if entry is not None and entry[1] is point and entry[0] is params:
+        return entry[2]
+    ref = snap_reference(params, point)
+    ref.x.flags.writeable = False
+    ref.u.flags.writeable = False
+    if len(_SHARED) >= MAX_SHARED_REFERENCES:
+        _SHARED.clear()
+    _SHARED[id(point)] = (params, point, ref)
+    return ref
 
 
 def feedforward_loop(flight, weights: dict | None = None) -> FeedforwardLoop:

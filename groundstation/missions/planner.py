@@ -26,6 +26,9 @@ from ..control.reference import FlatPoint
 
 ORDER = 8            # coefficients per segment (degree 7)
 N_FIXED = 4          # position, velocity, acceleration, jerk at each waypoint
+#: How many sampled points a trajectory keeps for a second call at the same time (a race's
+#: plan is sampled at the same ~1000 instants by every trial of a batch).
+MAX_KEPT_SAMPLES = 8192
 #: The exponents of one segment's powers of tau (built once: sampled every cycle).
 _POWERS = np.arange(ORDER)
 
@@ -88,6 +91,7 @@ class PiecewisePolynomial:
     yaw_rad: float = 0.0
     _starts: tuple = field(init=False, repr=False, compare=False)
     _stacked: np.ndarray = field(init=False, repr=False, compare=False)
+    _samples: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         starts = np.concatenate([[0.0], np.cumsum(self.times_s)])
@@ -101,6 +105,7 @@ class PiecewisePolynomial:
                               for k in range(ORDER)])
             stacked[:, r, :, :ORDER - r] = (c * scale)[:, :, r:]
         object.__setattr__(self, "_stacked", stacked)
+        object.__setattr__(self, "_samples", {})
 
     @property
     def duration_s(self) -> float:
@@ -125,8 +130,18 @@ class PiecewisePolynomial:
         return out
 
     def sample(self, t_s: float) -> FlatSnapPoint:
-        d = self.derivatives(t_s)
-        return FlatSnapPoint(d[0], d[1], d[2], self.yaw_rad, d[3], d[4])
+        """The point at ``t_s``; read-only, and the very object a second call at the same
+        ``t_s`` returns (every trial of a batch samples one plan on one clock)."""
+        samples = self._samples
+        point = samples.get(t_s)
+        if point is None:
+            d = self.derivatives(t_s)
+            d.flags.writeable = False
+            point = FlatSnapPoint(d[0], d[1], d[2], self.yaw_rad, d[3], d[4])
+            if len(samples) >= MAX_KEPT_SAMPLES:
+                samples.clear()
+            samples[t_s] = point
+        return point
 
     def peaks(self, n_per_segment: int = 40) -> np.ndarray:
         """(n, 3): each segment's peak speed, acceleration and jerk magnitude."""
