@@ -280,7 +280,10 @@ class WrenchActuation(Actuation):
     def realise(self, wrench) -> tuple[tuple[int, ...], np.ndarray, bool]:
         # scalar code: the control loop calls this every cycle (the array form below is the
         # reference it keeps bit for bit, and what a NaN, which round() refuses, goes through)
-        values = wrench.tolist() if type(wrench) is np.ndarray else [float(v) for v in wrench]
+        if type(wrench) is list:
+            values = wrench
+        else:
+            values = wrench.tolist() if type(wrench) is np.ndarray else [float(v) for v in wrench]
         clipped = [clip_like_array_bounds(v, lo, hi)
                    for v, lo, hi in zip(values, self._lo_list, self._hi_list, strict=True)]
         c0, c1, c2, c3 = clipped

@@ -102,6 +102,11 @@ class LqrController:
         design's actuator states, reconstructed by the caller from the commands it sent); a
         design without actuator states ignores it.
         """
+        return np.array(self._wrench_values(x, ref, dt_s, integrate, w_applied))
+
+    def _wrench_values(self, x, ref: Reference, dt_s: float, integrate: bool,
+                       w_applied) -> list[float]:
+        """:meth:`wrench` as 4 floats: the gains' products in BLAS, the rest elementwise."""
         ref_x, ref_u = self._reference_lists(ref)
         x = as_floats(x)
         e = self._errors(x, ref_x)
@@ -113,9 +118,10 @@ class LqrController:
         err = self._err
         err[:] = e
         # ndarray.dot: the very BLAS product of ``@`` at half its call overhead
-        u = ref.u - self._k.dot(err)
+        u = [a - b for a, b in zip(ref_u, self._k.dot(err).tolist(), strict=True)]
         if self._k_int is not None:
-            u = u - self._k_int.dot(self._integral_in_heading_frame(x, ref_x, dt_s, integrate))
+            k_int = self._k_int.dot(self._integral_in_heading_frame(x, ref_x, dt_s, integrate))
+            u = [a - b for a, b in zip(u, k_int.tolist(), strict=True)]
         return u
 
     def _integral_in_heading_frame(self, x: list[float], ref_x: list[float], dt_s: float,
@@ -140,6 +146,6 @@ class LqrController:
         """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated and
         the wrench the pulses produce (:attr:`realised_wrench`)."""
         pwm, self.realised_wrench, self.saturated = self.actuation.realise(
-            self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
+            self._wrench_values(x, ref, dt_s, integrate, w_applied))
         return pwm
 
