@@ -240,8 +240,10 @@ class ObserverAutopilot(Autopilot):
         command = self.pilot.command(now_us, sample)
         setpoint = self.pilot.setpoint(now_us, x, sample)
         if setpoint is not None and self.velocity_axes == "reference":
-            x = x.copy()
-            x[VEL_BODY] = self._ned_velocity_in_reference_axes(setpoint)
+            # the controller's state as a list of floats (what it computes with)
+            values = x.tolist()
+            values[VEL_BODY] = self._ned_velocity_in_reference_axes(setpoint)
+            return self.loop.step(values, setpoint, seq=sample.seq, command=command)
         return self.loop.step(x, setpoint, seq=sample.seq, command=command)
 
     def _ned_velocity_in_reference_axes(self, setpoint) -> list[float]:

@@ -23,7 +23,8 @@ class MarkerMeasurement:
 
     def vector(self) -> np.ndarray:
         """``[m1x, m1y, m1z, m2x, ...]`` (3 n,), m."""
-        return np.array(self.markers_ned_m, dtype=float).ravel()
+        # flattened as floats first: numpy parses a flat list faster than nested tuples
+        return np.array([c for marker in self.markers_ned_m for c in marker], dtype=float)
 
 
 @dataclass(frozen=True)
