@@ -312,10 +312,15 @@ class WrenchActuation(Actuation):
 
     def command_list_from_pwm(self, pwm_us) -> list[float]:
         lo, hi, span = self.pwm_min_us, self.pwm_max_us, self._span_us
-        frac = [(clamp(float(p), lo, hi) - lo) / span for p in pwm_us]
-        wmax = self._wrench_max.tolist()
-        return [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
-                                      for f, w in zip(frac[1:], wmax[1:], strict=True)]
+        frac = []
+        for p in pwm_us:
+            # clamp(float(p), lo, hi), inline: the plant applies this every cycle
+            v = float(p)
+            v = lo if lo > v else v
+            frac.append(((hi if hi < v else v) - lo) / span)
+        f0, f1, f2, f3 = frac
+        w0, w1, w2, w3 = self._hi_list
+        return [f0 * w0, (2.0 * f1 - 1.0) * w1, (2.0 * f2 - 1.0) * w2, (2.0 * f3 - 1.0) * w3]
 
     def command_from_wrench(self, wrench) -> np.ndarray:
         """The wrench itself: the plant applies the command it is given."""

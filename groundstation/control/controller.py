@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from protocol.frames import wrap_pi
-from protocol.mixer import actuation_for, clamp
+from protocol.mixer import actuation_for
 from protocol.preset import VehicleParams
 from protocol.state_vector import YAW, X, Y, Z
 
@@ -135,8 +135,15 @@ class LqrController:
         if (integrate and not self.saturated and abs(ex) < lim and abs(ey) < lim
                 and abs(ez) < lim):
             hi = self._limit
-            self._int = [clamp(v + dt_s * e, -hi, hi)
-                         for v, e in zip(self._int, (ex, ey, ez), strict=True)]
+            lo = -hi
+            ix, iy, iz = self._int
+            # np.clip with scalar bounds, inline: the builtins' comparisons keep a value
+            # equal to a bound (and its zero's sign), as numpy's does
+            ix, iy, iz = ix + dt_s * ex, iy + dt_s * ey, iz + dt_s * ez
+            ix = lo if lo > ix else ix
+            iy = lo if lo > iy else iy
+            iz = lo if lo > iz else iz
+            self._int = [hi if hi < ix else ix, hi if hi < iy else iy, hi if hi < iz else iz]
         c, s = math.cos(x[YAW]), math.sin(x[YAW])
         ix, iy, iz = self._int
         return np.array([c * ix + s * iy, -s * ix + c * iy, iz])

@@ -92,3 +92,17 @@ def test_a_nan_wrench_takes_the_array_form():
         pwm, produced, saturated = act.realise(w)
         ref = act.realise_array(w)
     assert pwm == ref[0] and saturated is True and math.isnan(produced[0])
+
+
+def test_command_of_pulses_gives_the_bits_of_its_clamped_form():
+    act = actuation_for(load_preset("ae353"))
+    lo, hi, span = act.pwm_min_us, act.pwm_max_us, act.pwm_max_us - act.pwm_min_us
+    wmax = act._wrench_max.tolist()
+    rng = np.random.default_rng(3)
+    for pwm in [rng.integers(900, 2100, 4).tolist() for _ in range(500)] + [
+            [1000, 1500, 2000, 999], [2001, 1000.5, 1499.999, -0.0]]:
+        frac = [(clamp(float(p), lo, hi) - lo) / span for p in pwm]
+        want = [frac[0] * wmax[0]] + [(2.0 * f - 1.0) * w
+                                      for f, w in zip(frac[1:], wmax[1:], strict=True)]
+        got = act.command_list_from_pwm(pwm)
+        assert [v.hex() for v in got] == [float(v).hex() for v in want], pwm
