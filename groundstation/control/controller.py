@@ -48,7 +48,8 @@ class LqrController:
                                                                          design.K_act])
         self._has_act = design.K_act is not None
         self._k_int = design.K_int
-        self._int = np.zeros(3)
+        # the integrated world-frame position error, m*s, as 3 floats
+        self._int = [0.0, 0.0, 0.0]
         self._limit = integrator_limit_m_s
         self._pos_limit = position_error_limit_m
         self.saturated = False
@@ -60,7 +61,7 @@ class LqrController:
         self._ref_u: list[float] = []
 
     def reset(self) -> None:
-        self._int[:] = 0.0
+        self._int = [0.0, 0.0, 0.0]
         self.saturated = False
 
     def error(self, x: np.ndarray, ref: Reference) -> np.ndarray:
@@ -101,8 +102,14 @@ class LqrController:
         design's actuator states, reconstructed by the caller from the commands it sent); a
         design without actuator states ignores it.
         """
+        return np.array(self._wrench_values(x, ref, dt_s, integrate, w_applied))
+
+    def _wrench_values(self, x, ref: Reference, dt_s: float, integrate: bool,
+                       w_applied) -> list[float]:
+        """:meth:`wrench` as 4 floats: the gains' products in BLAS, the rest elementwise."""
         ref_x, ref_u = self._reference_lists(ref)
-        e = self._errors(as_floats(x), ref_x)
+        x = as_floats(x)
+        e = self._errors(x, ref_x)
         if self._has_act:
             if w_applied is None:
                 e.extend((0.0, 0.0, 0.0, 0.0))
@@ -111,23 +118,41 @@ class LqrController:
         err = self._err
         err[:] = e
         # ndarray.dot: the very BLAS product of ``@`` at half its call overhead
-        u = ref.u - self._k.dot(err)
+        u = [a - b for a, b in zip(ref_u, self._k.dot(err).tolist(), strict=True)]
         if self._k_int is not None:
-            world_err = np.asarray(x[X:Z + 1], float) - ref.x[X:Z + 1]
-            # integrate only near the reference: far away the proportional path does the work,
-            # and integrating there only winds up an overshoot
-            if integrate and not self.saturated and np.abs(world_err).max() < self._pos_limit:
-                self._int = np.clip(self._int + dt_s * world_err, -self._limit, self._limit)
-            c, s = math.cos(x[YAW]), math.sin(x[YAW])
-            ix, iy, iz = self._int
-            u = u - self._k_int @ np.array([c * ix + s * iy, -s * ix + c * iy, iz])
+            k_int = self._k_int.dot(self._integral_in_heading_frame(x, ref_x, dt_s, integrate))
+            u = [a - b for a, b in zip(u, k_int.tolist(), strict=True)]
         return u
+
+    def _integral_in_heading_frame(self, x: list[float], ref_x: list[float], dt_s: float,
+                                   integrate: bool) -> np.ndarray:
+        """Accumulate the world-frame position error (when allowed) and return the integral
+        rotated into the heading frame, the gain's operand."""
+        ex, ey, ez = x[X] - ref_x[X], x[Y] - ref_x[Y], x[Z] - ref_x[Z]
+        lim = self._pos_limit
+        # integrate only near the reference: far away the proportional path does the work,
+        # and integrating there only winds up an overshoot (a NaN error never integrates)
+        if (integrate and not self.saturated and abs(ex) < lim and abs(ey) < lim
+                and abs(ez) < lim):
+            hi = self._limit
+            lo = -hi
+            ix, iy, iz = self._int
+            # np.clip with scalar bounds, inline: the builtins' comparisons keep a value
+            # equal to a bound (and its zero's sign), as numpy's does
+            ix, iy, iz = ix + dt_s * ex, iy + dt_s * ey, iz + dt_s * ez
+            ix = lo if lo > ix else ix
+            iy = lo if lo > iy else iy
+            iz = lo if lo > iz else iz
+            self._int = [hi if hi < ix else ix, hi if hi < iy else iy, hi if hi < iz else iz]
+        c, s = math.cos(x[YAW]), math.sin(x[YAW])
+        ix, iy, iz = self._int
+        return np.array([c * ix + s * iy, -s * ix + c * iy, iz])
 
     def pwm(self, x: np.ndarray, ref: Reference, dt_s: float, *,
             integrate: bool = True, w_applied=None) -> tuple[int, ...]:
         """Four ESC pulses (µs) for the wrench above; records whether the mixer saturated and
         the wrench the pulses produce (:attr:`realised_wrench`)."""
         pwm, self.realised_wrench, self.saturated = self.actuation.realise(
-            self.wrench(x, ref, dt_s, integrate=integrate, w_applied=w_applied))
+            self._wrench_values(x, ref, dt_s, integrate, w_applied))
         return pwm
 

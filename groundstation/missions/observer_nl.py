@@ -24,6 +24,8 @@ from protocol.frames import rot_body_to_ned, wrap_pi
 from protocol.preset import VehicleParams
 from protocol.state_vector import ATTITUDE, VEL_BODY
 
+from ..control.floats import as_floats
+
 
 class NonlinearPredictionObserver:
     """Predict with the rigid body, correct with a fixed gain (see the module docstring).
@@ -56,6 +58,8 @@ class NonlinearPredictionObserver:
         self._m = params.mass_kg
         self._g = params.gravity_m_s2
         self._inertia = tuple(params.inertia_kg_m2)
+        ixx, iyy, izz = self._inertia
+        self._inertia_differences = (iyy - izz, izz - ixx, ixx - iyy)
         self._kd = tuple(params.drag_linear_n_s_m)
 
     @property
@@ -66,7 +70,7 @@ class NonlinearPredictionObserver:
     def state12(self) -> np.ndarray:
         """The estimate as the controller's state (body FRD velocities)."""
         x = self._x.copy()
-        x[VEL_BODY] = rot_body_to_ned(*x[ATTITUDE].tolist()).T @ x[VEL_BODY]
+        x[VEL_BODY] = rot_body_to_ned(*x[ATTITUDE].tolist()).T.dot(x[VEL_BODY])
         return x
 
     def velocity_ned(self) -> np.ndarray:
@@ -78,41 +82,45 @@ class NonlinearPredictionObserver:
         if self._last_us is not None:
             steps = max(1, round((now_us - self._last_us) / self._period_us))
             self.steps_missed += steps - 1
-            u = [float(v) for v in u_applied]
+            u = as_floats(u_applied)
             x = self._x.tolist()
             dt = self.design.dt_s
+            half_dt = 0.5 * dt
+            derivative = self._derivative
             for _ in range(steps):
-                mid = self._derivative(x, u)
-                half = [x[i] + 0.5 * dt * mid[i] for i in range(12)]
-                d = self._derivative(half, u)
-                x = [x[i] + dt * d[i] for i in range(12)]
+                mid = derivative(x, u)
+                d = derivative([a + half_dt * b for a, b in zip(x, mid, strict=True)], u)
+                x = [a + dt * b for a, b in zip(x, d, strict=True)]
             self._x = np.array(x)
         self._last_us = int(now_us)
         innov = np.asarray(measurement, dtype=float) - self._measure(self._x)
         for row in self._angle_rows:
             innov[row] = wrap_pi(float(innov[row]))
-        self._x = self._x + self._gain @ innov
+        # ndarray.dot: the very BLAS product of ``@`` at a fraction of its call overhead
+        self._x = self._x + self._gain.dot(innov)
         return self.x_hat
 
     def _derivative(self, x: list[float], u: list[float]) -> list[float]:
-        roll, pitch, yaw, p, q, r, vn, ve, vd = x[:9]
+        roll, pitch, yaw, p, q, r, vn, ve, vd, _, _, _ = x
         fz, tx, ty, tz = u
         ixx, iyy, izz = self._inertia
+        d_yz, d_zx, d_xy = self._inertia_differences
         cr, sr = math.cos(roll), math.sin(roll)
         cp, sp = math.cos(pitch), math.sin(pitch)
         cy, sy = math.cos(yaw), math.sin(yaw)
         tp = sp / cp
+        yaw_part = q * sr + r * cr
         # thrust acts along body -z: R e3 = (cr sp cy + sr sy, cr sp sy - sr cy, cr cp)
-        a = fz / self._m
         m = self._m
+        a = fz / m
         kdx, kdy, kdz = self._kd
         return [
-            p + (q * sr + r * cr) * tp,
+            p + yaw_part * tp,
             q * cr - r * sr,
-            (q * sr + r * cr) / cp,
-            (tx + (iyy - izz) * q * r) / ixx,
-            (ty + (izz - ixx) * p * r) / iyy,
-            (tz + (ixx - iyy) * p * q) / izz,
+            yaw_part / cp,
+            (tx + d_yz * q * r) / ixx,
+            (ty + d_zx * p * r) / iyy,
+            (tz + d_xy * p * q) / izz,
             -a * (cr * sp * cy + sr * sy) - kdx * vn / m,
             -a * (cr * sp * sy - sr * cy) - kdy * ve / m,
             self._g - a * cr * cp - kdz * vd / m,
