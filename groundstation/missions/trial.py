@@ -17,7 +17,6 @@ import numpy as np
 
 from protocol.preset import VehicleParams, load_preset
 
-from ..sim.mission_rig import MissionRig
 from .controllers import (
     DisturbanceFeedforward,
     controller_choice,
@@ -79,6 +78,11 @@ def run_trial(spec: TrialSpec) -> dict:
         sensors = "markers"
     else:
         sensors = resolve_sensors(choice, opts.sensors, params)
+    # the simulated vehicle's rig, imported when a trial flies: the rig's measurement feed
+    # imports this package's measurement types, so importing the rig at this module's import
+    # would make a cycle for whoever imports the feed first
+    from ..sim.mission_rig import MissionRig
+
     rig = MissionRig(params, mission.pilot(), link=opts.link, controller=choice.design,
                      seed=int(streams[STREAM_VEHICLE].generate_state(1)[0]),
                      start_ned_m=spec.course.start_ned_m,

@@ -190,16 +190,16 @@ def _fly(url: str, keys: str, *, preset: str = "kth", **sim) -> tuple[str, str]:
 
 
 def _race(monkeypatch, link: str) -> tuple[str, str]:
-    from groundstation.missions import trial as trial_module
+    from groundstation.sim import mission_rig
 
     taps = []
 
-    class TappedRig(trial_module.MissionRig):
+    class TappedRig(mission_rig.MissionRig):
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
             taps.append(tap_flight(self.session.link, self.vehicle, self.now_us))
 
-    monkeypatch.setattr(trial_module, "MissionRig", TappedRig)
+    monkeypatch.setattr(mission_rig, "MissionRig", TappedRig)
     batch = prepare_batch("race", course="ae353-seven-gates", trials=1, seed=3, link=link)
     results = run_batch(batch.specs)
     assert results[0]["finished"]
