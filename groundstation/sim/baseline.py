@@ -1,10 +1,12 @@
 """The code before the speed work, for the bench to measure beside today's in the same run.
 
-:data:`BASELINE_COMMIT` is the last commit before it.  Its tree is exported once with ``git
-archive`` into ``build/bench-baseline/`` of this checkout (its numba kernels compile on its first
-run and are cached there); :func:`run_driver` then runs :mod:`.bench_driver` against either tree
-in a child process, so both are measured the same way.  Outside a git checkout (an installed
-package) there is no baseline and the bench reports today's figures alone.
+:data:`BASELINE_COMMIT` is the last commit before it. Its tree is exported once with ``git
+archive`` into the user's cache (``$XDG_CACHE_HOME/quadstack/bench-baseline/``, by default
+``~/.cache/...``; its numba kernels compile on its first run and are cached there), outside the
+checkout, so that tools reading the source tree never meet a second copy of every module;
+:func:`run_driver` then runs :mod:`.bench_driver` against either tree in a child process, so
+both are measured the same way. Outside a git checkout (an installed package) there is no
+baseline and the bench reports today's figures alone.
 """
 
 from __future__ import annotations
@@ -27,14 +29,24 @@ ROOT = Path(__file__).resolve().parents[2]
 DRIVER = Path(__file__).resolve().with_name("bench_driver.py")
 
 
+def baseline_home() -> Path:
+    """Where baseline trees are exported: the user's cache directory, not the checkout."""
+    cache = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(cache) / "quadstack" / "bench-baseline"
+
+
 def baseline_tree(commit: str = BASELINE_COMMIT) -> Path | None:
-    """The baseline's source tree, exported on first use; None without git or the commit."""
-    dest = ROOT / "build" / "bench-baseline" / commit[:12]
+    """The baseline's source tree, exported on first use; None without git, the commit or a
+    writable cache directory."""
+    dest = baseline_home() / commit[:12]
     if (dest / "groundstation").is_dir():
         return dest
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         return None
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
     with tempfile.TemporaryDirectory(dir=dest.parent) as tmp:
         archive = Path(tmp) / "tree.tar"
         done = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o",
@@ -45,7 +57,12 @@ def baseline_tree(commit: str = BASELINE_COMMIT) -> Path | None:
         unpacked = Path(tmp) / "tree"
         with tarfile.open(archive) as tar:
             tar.extractall(unpacked, filter="data")
-        unpacked.rename(dest)
+        try:
+            unpacked.rename(dest)
+        except OSError:
+            # another bench exported the same tree meanwhile: theirs is the same commit's
+            if not (dest / "groundstation").is_dir():
+                return None
     return dest
 
 
