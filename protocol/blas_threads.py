@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import os
 import re
+import sys
 
 #: The setter and getter names of the OpenBLAS builds in NumPy and SciPy wheels and of a
 #: system OpenBLAS.
@@ -59,12 +60,23 @@ def one_blas_thread() -> int:
     return found
 
 
-def blas_thread_counts() -> list[int]:
-    """The thread count each OpenBLAS loaded in this process would use."""
-    counts = []
-    for lib in _loaded_openblas():
-        getter = _entry(lib, "get")
-        if getter is not None:
+#: The getters found by the last scan of the loaded libraries, and how many modules were
+#: loaded then: a library can only have come with a module imported since.
+_scanned: tuple[int, list] = (-1, [])
+
+
+def _getters() -> list:
+    global _scanned
+    modules = len(sys.modules)
+    if _scanned[0] != modules:
+        getters = [g for g in (_entry(lib, "get") for lib in _loaded_openblas()) if g is not None]
+        for getter in getters:
             getter.restype = ctypes.c_int
-            counts.append(int(getter()))
-    return counts
+        _scanned = (modules, getters)
+    return _scanned[1]
+
+
+def blas_thread_counts() -> list[int]:
+    """The thread count each OpenBLAS loaded in this process would use (asked each time; the
+    libraries are looked for again only after an import)."""
+    return [int(getter()) for getter in _getters()]

@@ -5,8 +5,8 @@ station's LQR and the drone's Kalman filter), and the drone's Butterworth rate f
 start-up about 0.2 s of importing ``scipy.linalg`` (``scipy.signal``: more) for a few
 milliseconds of arithmetic on the same inputs each time. :func:`cached_arrays` files each result
 under a digest of what it was computed from (the kind of result, every input array's dtype,
-shape and bytes, and the numpy and scipy versions), so a changed weight, preset or rate, or an
-upgrade, computes afresh.
+shape and bytes, the numpy and scipy versions and the BLAS thread count), so a changed weight,
+preset or rate, or an upgrade, computes afresh.
 
 An entry is scipy's own output arrays saved with ``np.save`` (float64 and complex128 round-trip
 bit for bit, with their memory order), so what is derived from a warm entry is what a cold
@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from protocol.blas_threads import blas_thread_counts
 from protocol.cache_dir import cache_dir
 
 #: Entries are ``design_<kind>_<digest>.npz`` files.
@@ -50,6 +51,13 @@ def _library_versions() -> bytes:
     return f"numpy {np.__version__} scipy ".encode() + scipy_version
 
 
+def _blas_threads() -> bytes:
+    # OpenBLAS's products round differently on one thread and on several (measured: scipy's
+    # expm of a 20 x 20 design block), so an entry holds for the thread count it was made with
+    counts = sorted(set(blas_thread_counts()))
+    return f" blas threads {counts} env {os.environ.get('OPENBLAS_NUM_THREADS')}".encode()
+
+
 def entry_digest(kind: str, inputs: Sequence[np.ndarray]) -> str:
     """The hex digest naming the entry of ``kind`` computed from ``inputs``.
 
@@ -61,6 +69,7 @@ def entry_digest(kind: str, inputs: Sequence[np.ndarray]) -> str:
         Every array the result depends on (scalars as 0-d arrays).
     """
     digest = hashlib.sha256(_library_versions())
+    digest.update(_blas_threads())
     digest.update(kind.encode())
     for array in inputs:
         array = np.asarray(array)

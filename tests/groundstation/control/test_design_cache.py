@@ -116,3 +116,23 @@ def test_the_digest_tells_dtype_and_shape_apart_from_the_same_bytes():
 def test_no_temp_file_is_left_beside_the_entries(cache):
     design_lqr(load_preset("kth"))
     assert [p.name for p in cache.iterdir() if not p.name.startswith("design_")] == []
+
+
+def test_an_entry_made_on_other_blas_threads_is_not_taken(cache, monkeypatch):
+    # OpenBLAS rounds a 20 x 20 product differently on one thread and on two: a design cached
+    # by a one-thread process (quadgs) must not be what a two-thread process reads back
+    monkeypatch.setattr(design_cache, "blas_thread_counts", lambda: [1])
+    computed = []
+
+    def compute(tag):
+        computed.append(tag)
+        return [np.full(2, float(len(computed)))]
+
+    inputs = [np.eye(2)]
+    one = design_cache.cached_arrays("k", inputs, lambda: compute("one thread"))
+    monkeypatch.setattr(design_cache, "blas_thread_counts", lambda: [2])
+    two = design_cache.cached_arrays("k", inputs, lambda: compute("two threads"))
+    assert computed == ["one thread", "two threads"] and one[0][0] != two[0][0]
+    monkeypatch.setattr(design_cache, "blas_thread_counts", lambda: [1])
+    assert design_cache.cached_arrays("k", inputs, lambda: compute("again"))[0][0] == one[0][0]
+    assert computed == ["one thread", "two threads"]      # each found again on its own count
